@@ -11,8 +11,8 @@ subsystems:
   base:
     type: base
     actuation: free      # force and moment actuated: the paper's free-floating space system (Section 5)
-    k_fB: 1.0           # [N s/m]      identified (robots/paper_system1.yaml)
-    k_mB: 2.45          # [N m s/rad]  identified (robots/paper_system1.yaml)
+    k_fB: 5.0           # [N s/m]   Table 1, System I
+    k_mB: 2.5           # [N m s]   Table 1, System I
   link:
     type: flexible_link
     rho: 0.95            # [kg/m]   Table 1, System I
@@ -22,8 +22,12 @@ subsystems:
     k_v: 0               # [N s/m^2] k_v = 0 as in the paper's Section 5 (THEORY.md section 2)
   tip:
     type: end_effector
-    lambda_f: 0.1       # [1/s]  identified (robots/paper_system1.yaml)
-    lambda_m: 0.1       # [1/s]  identified (robots/paper_system1.yaml)
+    lambda_f: 0.1       # [1/s]     Table 1, System I   (47)
+    lambda_m: 0.1       # [1/s]     Table 1, System I   (48)
+    k_fv: 0.001     # [N s/m]   Table 1, System I   (49)
+    k_fI: 0.01      # [N/m]     Table 1, System I   (49)
+    k_mv: 5.7e-5    # [N m s]   Table 1, System I   (50)
+    k_mI: 0.057     # [N m]     Table 1, System I   (50)
 
 connections:
   - [base.T, link.B]

@@ -11,8 +11,8 @@ subsystems:
   base:
     type: base
     actuation: free      # force and moment actuated: the paper's free-floating space system (Section 5)
-    k_fB: 300.0         # [N s/m]      identified (robots/paper_system2.yaml)
-    k_mB: 2200.0        # [N m s/rad]  identified (robots/paper_system2.yaml)
+    k_fB: 216.0         # [N s/m]   Table 1, System II
+    k_mB: 1080.0        # [N m s]   Table 1, System II
   link:
     type: flexible_link
     rho: 11.8            # [kg/m]   Table 1, System II
@@ -22,8 +22,12 @@ subsystems:
     k_v: 0               # [N s/m^2] k_v = 0 as in the paper's Section 5 (THEORY.md section 2)
   tip:
     type: end_effector
-    lambda_f: 1.0       # [1/s]  identified (robots/paper_system2.yaml)
-    lambda_m: 1.0       # [1/s]  identified (robots/paper_system2.yaml)
+    lambda_f: 0.5       # [1/s]     Table 1, System II   (47)
+    lambda_m: 0.5       # [1/s]     Table 1, System II   (48)
+    k_fv: 10.8      # [N s/m]   Table 1, System II   (49)
+    k_fI: 0.108     # [N/m]     Table 1, System II   (49)
+    k_mv: 0.618     # [N m s]   Table 1, System II   (50)
+    k_mI: 6.19e3    # [N m]     Table 1, System II   (50)
 
 connections:
   - [base.T, link.B]

@@ -11,8 +11,8 @@ subsystems:
   base:
     type: base
     actuation: free      # force and moment actuated: the paper's free-floating space system
-    k_fB: 1.0           # [N s/m]      as robots/system1_robust.yaml
-    k_mB: 2.45          # [N m s/rad]  as robots/system1_robust.yaml
+    k_fB: 5.0           # [N s/m]   Table 1, System I, as robots/system1_robust.yaml
+    k_mB: 2.5           # [N m s]   Table 1, System I
   half1:
     type: flexible_link
     rho: 0.95            # [kg/m]   Table 1, System I
@@ -29,8 +29,12 @@ subsystems:
     k_v: 0
   tip:
     type: end_effector
-    lambda_f: 0.1       # [1/s]  as robots/system1_robust.yaml
-    lambda_m: 0.1       # [1/s]
+    lambda_f: 0.1       # [1/s]     Table 1, System I, as robots/system1_robust.yaml   (47)
+    lambda_m: 0.1       # [1/s]     (48)
+    k_fv: 0.001         # [N s/m]   (49)
+    k_fI: 0.01          # [N/m]     (49)
+    k_mv: 5.7e-5        # [N m s]   (50)
+    k_mI: 0.057         # [N m]     (50)
 
 connections:
   - [base.T, half1.B]

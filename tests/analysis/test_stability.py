@@ -1,6 +1,9 @@
-"""The stability certificate: THEORY.md section 3's spectral radii, and agreement with simulate."""
+"""The stability certificate: the spectral radii of docs/theory.md section 3 with Table 1's gains, and agreement
+with simulate."""
 
 from __future__ import annotations
+
+import dataclasses
 
 import numpy as np
 import pytest
@@ -14,12 +17,33 @@ def _converged(name: str):
     return vdcgraph.load_robot(name).with_overrides(plant={"flexible_modes": "all"})
 
 
-@pytest.mark.parametrize("name, radius, tol", [("paper_system1", 1.61, 0.02), ("paper_system2", 1.12, 0.01)])
-def test_paper_law_unstable_on_converged_plant(name, radius, tol):
+@pytest.mark.parametrize("name, radius, freq", [("paper_system1", 1.61, 500.0), ("paper_system2", 1.12, 403.0)])
+def test_paper_law_unstable_on_converged_plant(name, radius, freq):
+    """The printed law with Table 1's eight gains on the converged undamped plant: radius about 1.61 at
+    500 Hz (System I) and 1.12 at about 403 Hz (System II)."""
     report = stability(_converged(name))
     assert report.verdict == "unstable"
-    assert abs(report.spectral_radius - radius) <= tol
+    assert report.spectral_radius == pytest.approx(radius, abs=0.01)
+    assert report.least_stable[0].frequency_hz == pytest.approx(freq, abs=3.0)
     assert report.least_stable[0].where.startswith("plant mode")
+
+
+def test_robust_law_slowest_eigenvalue_is_the_integral_mode():
+    """The robust law with Table 1 (System I): stable, and its slowest eigenvalue (growth about -1.4e-3 /s)
+    belongs to the integral terms of (49)-(50): without k_fI and k_mI it is gone."""
+    model = vdcgraph.load_robot("system1_robust")
+    report = stability(model)
+    assert report.verdict == "stable"
+    slowest = report.least_stable[0]
+    assert slowest.frequency_hz == 0.0
+    assert slowest.growth_rate == pytest.approx(-1.4e-3, rel=0.05)
+    tip = model.subsystem("tip").params
+    without = dataclasses.replace(tip, k_fI=0.0, k_mI=0.0)
+    subs = tuple(dataclasses.replace(s, params=without) if s.name == "tip" else s for s in model.subsystems)
+    other = stability(dataclasses.replace(model, subsystems=subs))
+    assert other.verdict == "stable"
+    assert all(abs(e.growth_rate - slowest.growth_rate) > 0.2 * abs(slowest.growth_rate)
+               for e in other.least_stable)
 
 
 @pytest.mark.parametrize("name", ["paper_system1", "paper_system2"])

@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 
 import vdcgraph
-from vdcgraph.control import build_controller
+from vdcgraph.control import LOG_NAMES, build_controller
 from vdcgraph.plant import build_plant
 
 VARIANTS = {
@@ -32,7 +32,7 @@ def test_compiled_equals_readable_on_a_run(robot_variant, variant):
     s1 = fast.initial_state(plant.measure(x))
     s2 = s1.copy()
     u1, u2 = np.zeros(2), np.zeros(2)
-    l1, l2 = np.zeros(10), np.zeros(10)
+    l1, l2 = np.zeros(len(LOG_NAMES)), np.zeros(len(LOG_NAMES))
     worst = 0.0
     for k in range(t.size):
         y = plant.measure(x)
@@ -51,13 +51,38 @@ def test_base_damper_acts_on_velocity_error():
     model = vdcgraph.load_robot("paper_system2")
     ctrl = build_controller(model, compiled=False)
     s = ctrl.initial_state(np.zeros(4))
-    u, log = np.zeros(2), np.zeros(10)
+    u, log = np.zeros(2), np.zeros(len(LOG_NAMES))
     meas = np.array([1e-4, -2e-5, 3e-5, 1e-5])
     ctrl.step(s, meas, np.array([0.0, 0.0]), u, log)
-    names = dict(zip(("y_r0", "yp_r0", "yd_r0", "ydp_r0", "f_Br", "m_Br", "yd_rl", "ydp_rl", "f_B", "m_B"), log))
+    names = dict(zip(LOG_NAMES, log))
     vd = meas / model.simulation.dt  # (38) from rest
     assert u[0] == pytest.approx(names["f_Br"] + ctrl.k_fB * (names["yd_r0"] - vd[0]), rel=1e-12)
     assert u[1] == pytest.approx(names["m_Br"] + ctrl.k_mB * (names["ydp_r0"] - vd[1]), rel=1e-12)
     # (47)-(48): the required tip velocities from the tip errors.
-    assert names["yd_rl"] == pytest.approx(ctrl.lambda_f * (0.0 - meas[2]))
-    assert names["ydp_rl"] == pytest.approx(ctrl.lambda_m * (0.0 - meas[3]))
+    assert names["yd_rl"] == pytest.approx(ctrl.tip.lambda_f * (0.0 - meas[2]))
+    assert names["ydp_rl"] == pytest.approx(ctrl.tip.lambda_m * (0.0 - meas[3]))
+
+
+@pytest.mark.parametrize("name", ["paper_system1", "system2_robust"])
+def test_tip_wrench_law_is_49_50(name):
+    """(49)-(50): f_Tr = k_fv e_f + k_fI int e_f, m_Tr likewise, the integral accumulating dT e per sample."""
+    model = vdcgraph.load_robot(name)
+    ctrl = build_controller(model, compiled=False)
+    p = ctrl.tip
+    assert min(p.k_fv, p.k_fI, p.k_mv, p.k_mI) > 0.0  # Table 1's gains
+    dT = model.simulation.dt
+    s = ctrl.initial_state(np.zeros(4))
+    u, log = np.zeros(2), np.zeros(len(LOG_NAMES))
+    ref = np.zeros(ctrl.n_ref)
+    integral = np.zeros(2)
+    prev = np.zeros(4)
+    for meas in (np.array([0.0, 0.0, 3e-5, 1e-5]), np.array([0.0, 0.0, 5e-5, -2e-5])):
+        ctrl.step(s, meas, ref, u, log)
+        names = dict(zip(LOG_NAMES, log))
+        vd = (meas - prev) / dT
+        prev = meas
+        e = np.array([names["yd_rl"] - vd[2], names["ydp_rl"] - vd[3]])
+        integral += dT * e
+        assert names["int_ef"] == pytest.approx(integral[0], rel=1e-12)
+        assert names["f_Tr"] == pytest.approx(p.k_fv * e[0] + p.k_fI * integral[0], rel=1e-12)
+        assert names["m_Tr"] == pytest.approx(p.k_mv * e[1] + p.k_mI * integral[1], rel=1e-12)

@@ -33,7 +33,7 @@ def test_clamped_free_frequencies_match_textbook(robot_variant):
     from vdcgraph.plant import natural_frequencies
 
     model = robot_variant("paper_system1.yaml", {"actuation: free": "actuation: clamped",
-                                                  "    k_fB: 1.0": "    # k_fB", "    k_mB: 2.45": "    # k_mB"})
+                                                  "    k_fB: 5.0": "    # k_fB", "    k_mB: 2.5 ": "    # k_mB "})
     omega, n_rigid = natural_frequencies(model)
     assert n_rigid == 0
     exact = _omega_exact(CLAMPED_FREE, 500.0, 0.95, 1.5)

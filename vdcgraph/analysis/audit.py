@@ -369,14 +369,18 @@ def evaluate(f: Flows) -> tuple[list[Check], dict[str, np.ndarray], dict[str, fl
                         | {"abs_J": float(np.abs(res).max()), "rel_physical": float(np.abs(res).max()) / physical,
                            "int_p_B_J": float(W["link.B"].sum()), "int_p_T_J": float(W["link.T"].sum()),
                            "int_minus_s_J": float(neg_s.sum())}))
-    for sub in ("base", "tip"):
-        checks.append(Check(f"budget.{sub}", "budget", sub, "pass", 0.0, TOLERANCES["budget"],
-                            "massless: nu = 0, its port flows are its dissipation (see outer)."))
+    checks.append(Check("budget.base", "budget", "base", "pass", 0.0, TOLERANCES["budget"],
+                        "massless: nu = 0, its port flows are its dissipation (see outer)."))
+    ee_check, nu_ee, W["tip.B.held"], res_ee, _ = _end_effector_budget(
+        "tip", f.info["end_effector"], f.info["tip_integrals"], f.info["tip_velocity_error"],
+        f.ports["tip.B"]["Fr"], f.dt)
+    checks.append(ee_check)
 
     # ---- outer ports
     for port, _sub, what in (("base.T", "base", "base actuator (51)-(52)"), ("tip.B", "tip", "end effector (49)-(50)")):
         # contribution to d(sum nu)/dt: +p at the base port of the link, -p at its tip port
-        c = W[port] if port == "base.T" else -W[port]
+        # (the end effector keeps the integral terms' energy in its own nu: what it does not store, it dissipates)
+        c = W[port] if port == "base.T" else -W[port] + np.diff(nu_ee)
         gross = float(np.abs(c).sum())
         net = float(c.sum())
         cum = _cum(c)
@@ -412,11 +416,12 @@ def evaluate(f: Flows) -> tuple[list[Check], dict[str, np.ndarray], dict[str, fl
         checks.append(Check(f"outer.{port}", "outer", port, v, ratio, TOLERANCES["outer"], reason, details))
 
     # ---- global
-    allowance = np.abs(res)
+    allowance = np.abs(res) + np.abs(res_ee)
+    nu = nu + nu_ee
     excess = (nu - nu[0]) - allowance
     rise = float(max(0.0, excess.max()) / scale)
     v = _verdict(rise, TOLERANCES["global"])
-    outer_in = _cum(W["base.T"] - W["tip.B"])
+    outer_in = _cum(W["base.T"] - W["tip.B"] + np.diff(nu_ee))
     reason = (f"sum nu rises at most {100 * rise:.3g} % of the power scale above nu(0) beyond the budget residual.")
     if v != "pass":
         reason += (f" The outer ports put in {outer_in.max():.3g} J at most: the rise comes from them, "
@@ -424,12 +429,51 @@ def evaluate(f: Flows) -> tuple[list[Check], dict[str, np.ndarray], dict[str, fl
     checks.append(Check("global.nu", "global", "robot", v, rise, TOLERANCES["global"], reason,
                         {"nu_start_J": float(nu[0]), "nu_max_J": float(nu.max()), "nu_end_J": float(nu[-1])}))
 
-    series = {"t": t, "nu.link": nu, "nu.link.truncated": f.nu_truncated, "budget.link.residual": res,
+    series = {"t": t, "nu.link": nu - nu_ee, "nu.tip": nu_ee, "nu.link.truncated": f.nu_truncated, "budget.link.residual": res,
               "budget.link.rhs": _cum(rhs), "budget.link.interior": res_int, "budget.link.truncation": res_tr}
     for k in ("base.T", "link.B", "link.T", "tip.B", "link.damping", "link.interior", "link.truncation"):
         series[f"p.{k}"] = np.concatenate([W[k], [np.nan]]) / f.dt
         series[f"W.{k}"] = _cum(W[k])
     return checks, series, numbers
+
+
+def _end_effector_budget(name: str, params: Any, integrals: np.ndarray, e: np.ndarray, Fr: np.ndarray,
+                         h: float) -> tuple[Check, np.ndarray, np.ndarray, np.ndarray, float]:
+    """The end effector's budget, in the law's own view (sampled velocity errors, as (49)-(50) use them).
+
+    nu = 1/2 k_fI (int e_f)^2 + 1/2 k_mI (int e_m)^2 (the seed paper, after (50)) against the integral of
+    p_B - s with p_B = e . F_r and s = k_fv e_f^2 + k_mv e_m^2 (e: the law's tip velocity errors).
+    How the same port looks with the plant's exact tip motion is the outer check's business: there the
+    tip damper is a sampled damper on backward differences, not passive near the Nyquist frequency.
+
+    Returns the check, nu per sample, the law's contribution to d(sum nu)/dt per interval (-s, as the
+    law computes it: the outer check's ``held`` view), the residual (cumulated) and the power scale.
+    """
+    from vdcgraph.subsystems.end_effector import tip_nu
+
+    nu = tip_nu(params, integrals[:, 0], integrals[:, 1])
+    trap = lambda a: 0.5 * h * (a[:-1] + a[1:])  # noqa: E731
+    W_B = trap(np.sum(e * Fr, axis=1))
+    neg_s = -trap(params.k_fv * e[:, 0] ** 2 + params.k_mv * e[:, 1] ** 2)
+    res = (nu - nu[0]) - _cum(W_B + neg_s)
+    law = -W_B + np.diff(nu)
+    scale = float(np.abs(W_B).sum() + np.abs(neg_s).sum() + nu.max() - nu.min())
+    if scale <= 1e-300:
+        return (Check(f"budget.{name}", "budget", name, "pass", 0.0, TOLERANCES["budget"],
+                      "no tip wrench law (k_fv = k_fI = k_mv = k_mI = 0): nu = 0 and no flow."),
+                nu, law, res, 0.0)
+    b = float(np.abs(res).max() / scale)
+    v = _verdict(b, TOLERANCES["budget"])
+    reason = (f"nu (1/2 k_fI (int e_f)^2 + 1/2 k_mI (int e_m)^2 of (49)-(50)) matches the integral of -s + p_B, "
+              f"s = k_fv e_f^2 + k_mv e_m^2, in the law's sampled view to {100 * b:.3g} % of the power scale "
+              f"({float(np.abs(res).max()):.3g} J; nu peaks at {float(nu.max()):.3g} J).")
+    if v != "pass":
+        reason += (" Cause: time discretization: the integral sums the errors at the samples, the check "
+                   "integrates their linear interpolation (halve dT to halve it).")
+    return (Check(f"budget.{name}", "budget", name, v, b, TOLERANCES["budget"], reason,
+                  {"abs_J": float(np.abs(res).max()), "nu_max_J": float(nu.max()), "power_scale_J": scale,
+                   "int_p_B_J": float(W_B.sum()), "int_minus_s_J": float(neg_s.sum())}),
+            nu, law, res, scale)
 
 
 #: A filtered base damper whose command is its law's (identity checked) fails the outer check only when it
@@ -642,13 +686,25 @@ def evaluate_graph(f: Any) -> tuple[list[Check], dict[str, np.ndarray], dict[str
         for key in (up, dn):
             series[f"p.{key}"] = p[key]
             series[f"W.{key}"] = _cum(W[key])
-    checks.append(Check("budget.massless", "budget", "base, end effector, joints", "pass", 0.0, TOLERANCES["budget"],
+    checks.append(Check("budget.massless", "budget", "base, joints", "pass", 0.0, TOLERANCES["budget"],
                         "massless: nu = 0; their port flows are their dissipation (see outer and joint)."))
+    nu_ee = np.zeros(f.t.size)
+    for o in f.outer:
+        if "end_effector" in o:
+            ee_check, nu_ee, law, res_ee, sc = _end_effector_budget(
+                o["end_effector"], o["params"], o["integrals"], o["velocity_error"], f.ports[o["port"]]["Fr"], h)
+            checks.append(ee_check)
+            W[f"{o['port']}.held"] = law
+            o["held"] = f"{o['port']}.held"
+            o["stored"] = np.diff(nu_ee)
+            residuals[o["end_effector"]] = res_ee
+            scales[o["end_effector"]] = sc
+            series[f"nu.{o['end_effector']}"] = nu_ee
 
     # ---- outer ports
     damping_J = float(sum(W[s_["damping"]].sum() for s_ in f.subsystems))
     for o in f.outer:
-        c = o["sign"] * W[o["port"]]
+        c = o["sign"] * W[o["port"]] + o.get("stored", 0.0)
         held = W.get(o["held"]) if o.get("held") else None
         checks.append(_outer_check(f"outer.{o['port']}", o["port"], o["what"], c, held, TOLERANCES["outer"], damping_J,
                                    filtered=bool(o.get("filtered")), law_error=o.get("law_error")))
@@ -656,13 +712,13 @@ def evaluate_graph(f: Any) -> tuple[list[Check], dict[str, np.ndarray], dict[str
         series[f"W.{o['port']}"] = _cum(W[o["port"]])
 
     # ---- global
-    nu_tot = sum(f.nu[s_["name"]] for s_ in f.subsystems)
+    nu_tot = sum(f.nu[s_["name"]] for s_ in f.subsystems) + nu_ee
     allowance = sum(np.abs(r) for r in residuals.values()) + sum(cut_mismatch)
     scale = sum(scales.values()) + sum(jscale.values())
     excess = (nu_tot - nu_tot[0]) - allowance
     rise = float(max(0.0, excess.max()) / scale)
     v = _verdict(rise, TOLERANCES["global"])
-    outer_in = _cum(sum(o["sign"] * W[o["port"]] for o in f.outer))
+    outer_in = _cum(sum(o["sign"] * W[o["port"]] + o.get("stored", 0.0) for o in f.outer))
     joints_in = _cum(sum((p[j["T"]] - p[j["B"]])[:-1] * h for j in f.joints)) if f.joints else np.zeros(1)
     reason = (f"sum nu rises at most {100 * rise:.3g} % of the power scale above nu(0) beyond the budget and cut "
               f"residuals (sum nu peaks at {float(nu_tot.max()):.3g} J).")

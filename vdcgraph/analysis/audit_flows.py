@@ -292,7 +292,7 @@ def compute_flows(model: Any, plant: Any, controller: Any, data: AuditData) -> F
     Vr_tip = np.column_stack([L["yd_rl"], L["ydp_rl"]])[sl]
     meas = np.column_stack([L["yl"], L["ypl"]])
     vd = np.vstack([np.zeros((1, 2)), np.diff(meas, axis=0) / h])[sl]
-    Fr_tip = np.column_stack([src.k_fT * (Vr_tip[:, 0] - vd[:, 0]), src.k_mT * (Vr_tip[:, 1] - vd[:, 1])])
+    Fr_tip = np.column_stack([L["f_Tr"], L["m_Tr"]])[sl]  # (49)-(50) as the controller applied them
     # The actuator's own discrete view: everything held over the interval as the controller computed it.
     # What separates it from W_act is the command's staircase against the smooth required wrench (ZOH).
     d = Fr_act[:-1] - u[:-1]
@@ -308,7 +308,8 @@ def compute_flows(model: Any, plant: Any, controller: Any, data: AuditData) -> F
     W = {"base.T": W_act, "base.T.held": W_act_held, "link.B": W_B_link, "link.T": W_T_link, "tip.B": W_tip,
          "link.interior": W_int, "link.damping": W_damp, "link.truncation": W_trunc,
          "plant.dissipation": plant_diss, "plant.actuator_work": np.sum(dz[:, base] * u[:-1], axis=1)}
-    info = {"n_modes_plant": nm, "n_modes_mesh": nf, "controller": type(src).__name__,
+    info = {"n_modes_plant": nm, "n_modes_mesh": nf, "controller": type(src).__name__, "end_effector": src.tip,
+            "tip_velocity_error": Vr_tip - vd, "tip_integrals": np.column_stack([L["int_ef"], L["int_em"]])[sl],
             "max_interior_force": float(np.abs(R_int).max()), "max_base_force_field": float(np.abs(FrB_link).max())}
     return Flows(t=data.t[sl], dt=h, nu=nu, nu_truncated=nu_tr, W=W, ports=ports, info=info)
 

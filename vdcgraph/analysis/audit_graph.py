@@ -571,7 +571,7 @@ def compute_graph_flows(model: Any, plant: Any, controller: Any, data: GraphData
     Vr_tip = np.column_stack([L["yd_rl"], L["ydp_rl"]])[sl]
     meas = np.column_stack([L[src.sensor_names[tl.meas[2]]], L[src.sensor_names[tl.meas[3]]]])
     vdm = np.vstack([np.zeros((1, 2)), np.diff(meas, axis=0) / h])[sl]
-    Fr_tip = np.column_stack([src.k_fT * (Vr_tip[:, 0] - vdm[:, 0]), src.k_mT * (Vr_tip[:, 1] - vdm[:, 1])])
+    Fr_tip = np.column_stack([L["f_Tr"], L["m_Tr"]])[sl]  # (49)-(50) as the controller applied them
     views[f"{ee.name}.B"] = View(Vr_tip @ Gt, Fr_tip @ Gt)
 
     # ---- the actual V and F of every cut (one Port per cut, used by both sides)
@@ -630,7 +630,9 @@ def compute_graph_flows(model: Any, plant: Any, controller: Any, data: GraphData
     outer.append({"port": bname, "sign": 1.0, "what": f"base actuator ({base_sub.params.actuation})",
                   "held": f"{bname}.held", "filtered": src.base_pole is not None,
                   "law_error": law_err / max(law_mag, 1e-300), "law_magnitude": law_mag})
-    outer.append({"port": f"{ee.name}.B", "sign": -1.0, "what": "end effector (49)-(50)"})
+    outer.append({"port": f"{ee.name}.B", "sign": -1.0, "what": "end effector (49)-(50)", "end_effector": ee.name,
+                  "params": src.tip, "velocity_error": Vr_tip - vdm,
+                  "integrals": np.column_stack([L["int_ef"], L["int_em"]])[sl]})
     for s_ in model.subsystems:
         if s_.type != "flexible_link":
             continue

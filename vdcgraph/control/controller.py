@@ -32,11 +32,13 @@ from vdcgraph.control.linear import LinearController, compile_linear
 from vdcgraph.control.marching import march
 from vdcgraph.control.trajectory import trajectory_jet
 from vdcgraph.fem.hermite import hermite_basis
+from vdcgraph.subsystems.end_effector import EndEffectorParams, required_tip_wrench
 
 __all__ = ["LOG_NAMES", "MarchingVDC", "SeriesVDC", "SingleLinkVDC", "build_controller"]
 
 # Quantities the step writes to its log row, in this order.
-LOG_NAMES = ("y_r0", "yp_r0", "yd_r0", "ydp_r0", "f_Br", "m_Br", "yd_rl", "ydp_rl", "f_B", "m_B")
+LOG_NAMES = ("y_r0", "yp_r0", "yd_r0", "ydp_r0", "f_Br", "m_Br", "yd_rl", "ydp_rl", "f_B", "m_B",
+             "f_Tr", "m_Tr", "int_ef", "int_em")
 
 
 @dataclass
@@ -53,10 +55,8 @@ class SingleLinkVDC:
         Distributed damping gain of the virtual beam [N s/m^2].
     k_fB, k_mB : float
         Base damper gains [N s/m, N m s/rad] of (51)-(52).
-    lambda_f, lambda_m : float
-        Tip position and angle feedback gains [1/s] of (47)-(48).
-    k_fT, k_mT : float
-        Tip required-wrench gains [N s/m, N m s/rad] of (49)-(50) (0: free tip, F_Tr = 0).
+    tip : EndEffectorParams
+        The end effector's gains: (47)-(48) and the required tip wrench (49)-(50) (all zero: F_Tr = 0).
     position_form : bool
         The printed position form of (51), f_B = f_Br + k_fB (y_r(0) - y(0)), instead of the damper.
     damper_pole, damper_order : float or None, int
@@ -70,10 +70,7 @@ class SingleLinkVDC:
     k_v: float
     k_fB: float
     k_mB: float
-    lambda_f: float
-    lambda_m: float
-    k_fT: float
-    k_mT: float
+    tip: EndEffectorParams
     position_form: bool
     damper_pole: float | None
     damper_order: int
@@ -83,6 +80,10 @@ class SingleLinkVDC:
     def __post_init__(self) -> None:
         b = self.blocks
         b.add("meas_prev", 4, ["previous y(0)", "previous y'(0)", "previous y(l)", "previous y'(l)"])
+        # the integral states exist only when an integral gain uses them (no idle neutral eigenvalues)
+        n_int = 2 if self.tip.k_fI > 0.0 or self.tip.k_mI > 0.0 else 0
+        b.add("tip_wrench_int", n_int, ["integral of the tip velocity error (49)",
+                                        "integral of the tip angular velocity error (50)"][:n_int])
         self._allocate()
         b.add("damper_f", self.damper_order, [f"base force damper filter {i + 1}" for i in range(self.damper_order)])
         b.add("damper_m", self.damper_order, [f"base moment damper filter {i + 1}" for i in range(self.damper_order)])
@@ -134,13 +135,18 @@ class SingleLinkVDC:
         vd = (meas - s[prev]) / dT  # (38)
         s[prev] = meas
         # (47)-(48): required tip velocities = desired + feedback; the desired tip angle is zero.
-        fb_f = self.lambda_f * (ref[0] - meas[2])
-        fb_m = self.lambda_m * (0.0 - meas[3])
+        fb_f = self.tip.lambda_f * (ref[0] - meas[2])
+        fb_m = self.tip.lambda_m * (0.0 - meas[3])
         vr_l = ref[1] + fb_f
         wr_l = fb_m
-        # (49)-(50): required tip wrench (zero for a plain free tip).
-        f_Tr = self.k_fT * (vr_l - vd[2])
-        m_Tr = self.k_mT * (wr_l - vd[3])
+        # (49)-(50): required tip wrench, a damper plus the integral of the velocity error.
+        int_f = int_m = 0.0
+        wi = B["tip_wrench_int"]
+        if wi.stop > wi.start:
+            s[wi.start] += dT * (vr_l - vd[2])
+            s[wi.start + 1] += dT * (wr_l - vd[3])
+            int_f, int_m = s[wi.start], s[wi.start + 1]
+        f_Tr, m_Tr = required_tip_wrench(self.tip, vr_l - vd[2], wr_l - vd[3], int_f, int_m)
         y_r0, yp_r0, ypp_r0, yppp_r0, vr_0, wr_0 = self._propagate(s, ref, meas, vd, (fb_f, fb_m), (f_Tr, m_Tr))
         # (16): the required base wrench of the virtual beam.
         f_Br = self.EI * yppp_r0
@@ -154,7 +160,7 @@ class SingleLinkVDC:
         u[0] = f_Br + (self.k_fB * (y_r0 - meas[0]) if self.position_form else self.k_fB * e_f)
         u[1] = m_Br + self.k_mB * e_m
         if log is not None:
-            log[:] = (y_r0, yp_r0, vr_0, wr_0, f_Br, m_Br, vr_l, wr_l, u[0], u[1])
+            log[:] = (y_r0, yp_r0, vr_0, wr_0, f_Br, m_Br, vr_l, wr_l, u[0], u[1], f_Tr, m_Tr, int_f, int_m)
 
 
 def _cascade(s: NDArray[np.float64], blk: slice, a: float, e: float) -> float:
@@ -363,8 +369,7 @@ def build_controller(model: Any, dT: float | None = None, *, compiled: bool = Tr
     common = dict(
         dT=dT, rho=float(link.rho), EI=float(link.EI), length=float(link.length), k_v=float(link.k_v),
         k_fB=float(base.k_fB), k_mB=float(base.k_mB),
-        lambda_f=float(tip.lambda_f), lambda_m=float(tip.lambda_m),
-        k_fT=float(getattr(tip, "k_fT", 0.0)), k_mT=float(getattr(tip, "k_mT", 0.0)),
+        tip=tip,
         position_form=(cfg.base_force_law == "position"),
         damper_pole=lowpass_pole(float(damper.cutoff), dT) if filtered else None,
         damper_order=int(damper.order) if filtered else 0,

@@ -34,6 +34,7 @@ from vdcgraph.control.blocks import Blocks
 from vdcgraph.control.filters import lowpass_pole
 from vdcgraph.control.marching import march
 from vdcgraph.control.trajectory import trajectory_jet
+from vdcgraph.subsystems.end_effector import required_tip_wrench
 
 __all__ = ["GraphVDC", "build_graph_solver"]
 
@@ -113,10 +114,7 @@ class GraphVDC:
     base_pole: float | None
     base_order: int
     position_form: bool
-    lambda_f: float
-    lambda_m: float
-    k_fT: float
-    k_mT: float
+    tip: Any  # EndEffectorParams: (47)-(50)
     trajectory: Any
     root_meas: tuple[int, int]  # measured (w, theta) at the base's port, and the root node's orientation
     root_o: float
@@ -137,6 +135,10 @@ class GraphVDC:
         b = self.blocks
         b.add("meas_prev", self.n_meas, [f"previous {n}" for n in self.sensor_names] or None)
         b.add("tip_int", 2, ["tip y_r(l) integrator", "tip y_r'(l) integrator"])
+        # the integral states exist only when an integral gain uses them (no idle neutral eigenvalues)
+        n_int = 2 if self.tip.k_fI > 0.0 or self.tip.k_mI > 0.0 else 0
+        b.add("tip_wrench_int", n_int, ["integral of the tip velocity error (49)",
+                                        "integral of the tip angular velocity error (50)"][:n_int])
         b.add("joint_int", len(self.joints), [f"{j.name} q_r integrator" for j in self.joints])
         if self.method == "marching":
             for ln in self.links:
@@ -187,7 +189,8 @@ class GraphVDC:
 
     @property
     def log_names(self) -> tuple[str, ...]:
-        base = ("y_r0", "yp_r0", "yd_r0", "ydp_r0", "f_Br", "m_Br", "yd_rl", "ydp_rl", "f_B", "m_B")
+        base = ("y_r0", "yp_r0", "yd_r0", "ydp_r0", "f_Br", "m_Br", "yd_rl", "ydp_rl", "f_B", "m_B",
+                "f_Tr", "m_Tr", "int_ef", "int_em")
         joints = tuple(f"{j.name}.{q}" for j in self.joints for q in ("q_r", "qd_r", "tau_r", "tau"))
         return base + joints + tuple(f"{b.name}.{q}" for b in self.bodies for q in ("f", "m"))
 
@@ -242,11 +245,17 @@ class GraphVDC:
         s[prev] = meas
         tip = self.tip_link
         # (47)-(50): the task at the end effector (in the tip link's frame).
-        fb_f = self.lambda_f * (ref[0] - meas[tip.meas[2]])
-        fb_m = self.lambda_m * (0.0 - meas[tip.meas[3]])
+        fb_f = self.tip.lambda_f * (ref[0] - meas[tip.meas[2]])
+        fb_m = self.tip.lambda_m * (0.0 - meas[tip.meas[3]])
         vr_l, wr_l = ref[1] + fb_f, fb_m
-        f_Tr = self.k_fT * (vr_l - vd[tip.meas[2]])
-        m_Tr = self.k_mT * (wr_l - vd[tip.meas[3]])
+        et_f, et_m = vr_l - vd[tip.meas[2]], wr_l - vd[tip.meas[3]]
+        int_f = int_m = 0.0
+        wi = B["tip_wrench_int"]
+        if wi.stop > wi.start:
+            s[wi.start] += dT * et_f
+            s[wi.start + 1] += dT * et_m
+            int_f, int_m = s[wi.start], s[wi.start + 1]
+        f_Tr, m_Tr = required_tip_wrench(self.tip, et_f, et_m, int_f, int_m)
         # Joint task: qd_r = qd_d + lambda_q (q_d - q).
         qd_r = [ref[j.ref][1] + j.lambda_q * (ref[j.ref][0] - meas[j.meas[0]]) for j in self.joints]
         ti = B["tip_int"].start
@@ -340,7 +349,8 @@ class GraphVDC:
             f_log = f_B if self.base_actuation == "free" else 0.0
             m_log = m_B if self.base_actuation != "clamped" else 0.0
             body_log = cmds[len(cmds) - 2 * len(self.bodies):] if self.bodies else []
-            log[:] = [root[0, 0], root[1, 0], vr_0, wr_0, f_Br, m_Br, vr_l, wr_l, f_log, m_log] + joint_log + body_log
+            log[:] = [root[0, 0], root[1, 0], vr_0, wr_0, f_Br, m_Br, vr_l, wr_l, f_log, m_log,
+                      f_Tr, m_Tr, int_f, int_m] + joint_log + body_log
 
     def required_fields(self, s: NDArray[np.float64], ref: NDArray[np.float64] | None = None,
                         points: int = 41) -> dict[str, tuple[NDArray[np.float64], NDArray[np.float64]]]:
@@ -628,8 +638,7 @@ def build_graph_solver(model: Any, dT: float) -> GraphVDC:
         dT=dT, method=cfg.propagation, K=int(cfg.series_order), cutoff=float(cfg.jet_cutoff), nodes=nodes,
         ee=ee, base_actuation=base.actuation, k_fB=float(base.k_fB or 0.0), k_mB=float(base.k_mB or 0.0),
         base_pole=pole, base_order=order, position_form=cfg.base_force_law == "position",
-        lambda_f=float(tip.lambda_f), lambda_m=float(tip.lambda_m),
-        k_fT=float(getattr(tip, "k_fT", 0.0)), k_mT=float(getattr(tip, "k_mT", 0.0)),
+        tip=tip,
         trajectory=model.task.trajectory, root_meas=root_meas, root_o=root_o, n_meas=len(sensors),
         input_names=inputs, sensor_names=sensors)
 
