@@ -223,6 +223,12 @@ def audit(model: Any, duration: float | None = None, *, controller: Any = None, 
         For a marching controller with a residual beyond the pass tolerance, re-run at twice the
         sections and report how the residuals scale (O(dx) halves).
     """
+    if getattr(model, "disturbances", None):
+        from vdcgraph.errors import ConfigError, Location
+
+        raise ConfigError("the audit takes the plant's motion from the commands alone and does not model external "
+                          f"loads yet: audit a copy without 'disturbances' (got {', '.join(model.disturbances)})",
+                          Location(str(model.source_path)), "disturbances")
     result, flows = result_flows if result_flows is not None else record(model, duration, controller=controller,
                                                                         plant=plant)
     from vdcgraph.analysis.audit_graph import GraphFlows

@@ -21,7 +21,8 @@ LOG_NAMES = ("f_B", "m_B")  # the log of a free base; see OpenLoop.log_names
 def sample_signal(sig: Any, t: NDArray[np.float64]) -> NDArray[np.float64]:
     """Values of a signal spec at the times ``t`` [s].
 
-    ``constant`` (value), ``sine`` (amplitude, frequency [Hz], phase [rad], offset) or ``csv`` (file,
+    ``constant`` (value), ``sine`` (amplitude, frequency [Hz], phase [rad], offset), ``ramp`` (a septic
+    blend from 0 to value over [start, start + duration]) or ``csv`` (file,
     column, time_column: the latest sample at or before each t, held; the first before it starts).
     ``None`` is zero.
     """
@@ -33,6 +34,10 @@ def sample_signal(sig: Any, t: NDArray[np.float64]) -> NDArray[np.float64]:
         return np.full_like(t, float(sig.value))
     if kind == "sine":
         return sig.offset + sig.amplitude * np.sin(2.0 * np.pi * sig.frequency * t + sig.phase)
+    if kind == "ramp":
+        from vdcgraph.control.trajectory import septic_jet
+
+        return float(sig.value) * septic_jet(t, float(sig.start), float(sig.duration), 0)[0]
     if kind == "csv":
         times, values = _read_csv_columns(str(sig.file), sig.time_column, sig.column)
         idx = np.searchsorted(times, t + 1e-12 * max(1.0, float(np.abs(times).max())), side="right") - 1

@@ -36,7 +36,7 @@ __all__ = [
 
 SCHEMA_VERSION = 1
 TOP_LEVEL_KEYS = ("schema_version", "name", "description", "subsystems", "connections",
-                  "task", "controller", "plant", "sensors", "simulation")
+                  "task", "controller", "plant", "sensors", "simulation", "disturbances")
 _NAME_RE = re.compile(r"^[A-Za-z_][A-Za-z0-9_]*$")
 
 
@@ -236,12 +236,46 @@ def read_description(text: str, file: str, *, source_path: str = "", data: bytes
         desc.section_nodes[key] = node
         desc.sections[key] = spec.convert(node, key, ctx)
     check_sections(desc.sections, desc.section_nodes, ctx)
+    _check_disturbance_ports(desc, types, ctx)
     task = desc.sections.get("task")
     if task is not INVALID and all(s.type is not None for s in desc.subsystems):
         desc.sections["task"] = resolve_task(task, {s.name: s.type for s in desc.subsystems},
                                              desc.section_nodes.get("task"), ctx,
                                              params={s.name: s.params for s in desc.subsystems})
     return desc, ctx
+
+
+def _check_disturbance_ports(desc: RobotDescription, types: Mapping[str, Any], ctx: Context) -> None:
+    """Every disturbance names an existing port (``subsystem.PORT``) of the graph."""
+    node = desc.section_nodes.get("disturbances")
+    if not isinstance(node, YMap):
+        return
+    names = [s.name for s in desc.subsystems]
+    # Read from the document itself, so that a port is checked even when another field of its entry is wrong.
+    for key, entry in node.items.items():
+        where = entry.items.get("port") if isinstance(entry, YMap) else None
+        if not isinstance(where, YScalar) or not isinstance(where.value, str):
+            continue  # missing or not a string: the schema reported it
+        path = join_path(join_path("disturbances", key), "port")
+        name, _, port = where.value.rpartition(".")
+        if not name:
+            ctx.error(where, path, f"must name a port as subsystem.PORT, e.g. tip.B (got {where.value})")
+            continue
+        if name not in names:
+            ctx.error(where, path, f"names no subsystem '{name}'{did_you_mean(name, names)} "
+                                   f"(subsystems: {', '.join(names)})")
+            continue
+        stype = types.get(name)
+        sub = desc.subsystem(name)
+        if stype is None or sub is None or sub.params is INVALID:
+            continue  # already reported
+        if stype.base_port is None:
+            ctx.error(where, path, f"'{name}' is the base: load the port of what it carries instead "
+                                   f"(e.g. the first link's B)")
+        elif stype.port_role(port, sub.params) is None:
+            ctx.error(where, path, f"'{name}' ({stype.name}) has no port '{port}'"
+                                   f"{did_you_mean(port, list(stype.ports_of(sub.params)))} "
+                                   f"(its ports: {stype.ports_text(sub.params)})")
 
 
 def _read_subsystems(tree: YMap, desc: RobotDescription, ctx: Context) -> dict[str, Any]:

@@ -36,6 +36,8 @@ __all__ = [
     "BackwardDifferenceDamper",
     "BaseDamper",
     "ConstantSignal",
+    "Disturbance",
+    "RampSignal",
     "ControllerConfig",
     "CsvSignal",
     "FilteredDamper",
@@ -252,7 +254,27 @@ class CsvSignal:
     time_column: str = param("str", default="t", doc="column of the times [s]")
 
 
-Signal = Union[ConstantSignal, SineSignal, CsvSignal]
+@dataclass(frozen=True, kw_only=True)
+class RampSignal:
+    """A step-free ramp: 0 until ``start``, then a septic (C^3) blend to ``value`` over ``duration``, held after.
+
+    Parameters
+    ----------
+    value : float
+        Final value [N or N m].
+    start : float
+        When the blend begins [s] >= 0. Default 0.
+    duration : float
+        Length of the blend [s] > 0.
+    """
+
+    type: Literal["ramp"] = "ramp"
+    value: float = param("float", doc="final value")
+    start: float = param("float", default=0.0, ge=0, unit="s", doc="start of the blend")
+    duration: float = param("float", gt=0, unit="s", doc="length of the blend")
+
+
+Signal = Union[ConstantSignal, SineSignal, RampSignal, CsvSignal]
 
 
 def _check_csv(values: dict, node: YMap, path: str, ctx: Context) -> None:
@@ -284,7 +306,7 @@ def _check_csv(values: dict, node: YMap, path: str, ctx: Context) -> None:
 
 SIGNAL = Tagged(
     {"constant": Spec.from_dataclass(ConstantSignal), "sine": Spec.from_dataclass(SineSignal),
-     "csv": Spec.from_dataclass(CsvSignal, check=_check_csv)},
+     "ramp": Spec.from_dataclass(RampSignal), "csv": Spec.from_dataclass(CsvSignal, check=_check_csv)},
     what="signal type",
 )
 
@@ -453,12 +475,39 @@ class SimulationConfig:
     duration: float = param("float", default=10.0, gt=0, unit="s", doc="simulated time")
 
 
+@dataclass(frozen=True, kw_only=True)
+class Disturbance:
+    """An external load on the plant at one port (the controller does not know it).
+
+    Parameters
+    ----------
+    port : str
+        Where it acts, as ``subsystem.PORT`` (e.g. ``tip.B``, the end effector's point).
+    force : signal
+        Lateral force f(t) along the port's +w direction [N]: ``constant``, ``ramp``, ``sine`` or ``csv``.
+        Default 0.
+    moment : signal
+        Moment m(t) about +z (counter-clockwise), doing work on the port's slope [N m]. Default 0.
+
+    Notes
+    -----
+    Like every plant input it is sampled at the control instants and held over the period.
+    """
+
+    port: str = param("str", doc="subsystem.PORT where the load acts")
+    force: Signal = param(SIGNAL, default=ConstantSignal(), unit="N", doc="lateral force f(t)")
+    moment: Signal = param(SIGNAL, default=ConstantSignal(), unit="N m", doc="moment m(t)")
+
+
+DISTURBANCES = MappingOf(Spec.from_dataclass(Disturbance), what="disturbance name")
+
 SECTION_SPECS: dict[str, Any] = {
     "task": Spec.from_dataclass(TaskConfig),
     "controller": CONTROLLER,
     "plant": Spec.from_dataclass(PlantConfig),
     "sensors": Spec.from_dataclass(SensorConfig),
     "simulation": Spec.from_dataclass(SimulationConfig, check=_check_simulation),
+    "disturbances": DISTURBANCES,
 }
 """The spec of each section, by its top-level key."""
 

@@ -124,6 +124,8 @@ class Model:
     root : int
     task, controller, plant, sensors, simulation
         Frozen section dataclasses, defaults filled in.
+    disturbances : dict of str to Disturbance
+        External loads on the plant by name (empty: none).
 
     Notes
     -----
@@ -148,6 +150,7 @@ class Model:
     plant: PlantConfig
     sensors: SensorConfig
     simulation: SimulationConfig
+    disturbances: dict[str, Any] = field(default_factory=dict)
     _by_name: dict[str, int] = field(init=False, repr=False, compare=False)
 
     def __post_init__(self) -> None:
@@ -201,7 +204,7 @@ class Model:
             if dataclasses.is_dataclass(change) and not isinstance(change, type):
                 data = dataclasses.asdict(change)
             elif isinstance(change, Mapping):
-                data = _merge(dataclasses.asdict(getattr(self, key)), change)
+                data = _merge(_section_data(getattr(self, key)), change)
             else:
                 raise TypeError(f"override of {key} must be a mapping or a {key} dataclass, "
                                 f"not {type(change).__name__}")
@@ -245,8 +248,15 @@ class Model:
             "root": names[self.root],
             "base_to_tip": [names[i] for i in self.base_to_tip],
             "tip_to_base": [names[i] for i in self.tip_to_base],
-            **{k: dataclasses.asdict(getattr(self, k)) for k in SECTION_SPECS},
+            **{k: _section_data(getattr(self, k)) for k in SECTION_SPECS},
         }
+
+
+def _section_data(value: Any) -> dict[str, Any]:
+    """Plain data of a section: a dataclass, or a mapping of names to dataclasses (``disturbances``)."""
+    if isinstance(value, dict):
+        return {k: dataclasses.asdict(v) for k, v in value.items()}
+    return dataclasses.asdict(value)
 
 
 def _merge(base: dict[str, Any], change: Mapping[str, Any]) -> dict[str, Any]:

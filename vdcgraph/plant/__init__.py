@@ -90,6 +90,12 @@ class Plant:
         xs += cross
         xs += (z.bd @ u).reshape(2, -1)
 
+    def load_input(self, subsystem: int, port: str) -> NDArray[np.float64]:
+        """(2 n_modes, 2): the ZOH step's response to an external lateral force [N] and moment [N m] held
+        over one period at a port (``x += G @ [f, m]`` after :meth:`step`); for disturbances."""
+        G = self.Phi.T @ self.assembly.port_rows(subsystem, port).T  # generalized forces of (f, m)
+        return zoh(self.omega, self.zeta, G, self.dt).bd
+
     def discrete_matrices(self) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
         """Dense ``(Ad, Bd)`` of ``x+ = Ad x + Bd u`` (for stability analysis)."""
         return self._zoh.matrices()

@@ -77,6 +77,7 @@ def simulate(
     sensors = build_sensors(model, P.sensor_names)
     noisy = not (ideal_sensors or sensors.ideal)
     noise = sensors.noise(n) if noisy else None
+    load_G, load_values = _disturbances(model, P, t)
     x = P.initial_state()
     s = C.initial_state(P.measure(x))
     meas_log = np.zeros((n, len(P.sensor_names)))
@@ -112,6 +113,8 @@ def simulate(
             snaps_x.append(x.copy())
             snaps_s.append(s.copy())
         step(x, u)
+        if load_G is not None:
+            x += load_G @ load_values[k]  # external loads: the plant feels them, the controller does not
         if progress is not None and k % report == 0:
             progress(k, n)
     wall = time.perf_counter() - t0
@@ -136,6 +139,22 @@ def simulate(
         snapshots = {"k": np.array(snaps_k), "x": np.array(snaps_x), "s": np.array(snaps_s)}
     return SimulationResult(t=t, series=series, summary=summary, snapshots=snapshots,
                             plant=P, controller=C, model=model)
+
+
+def _disturbances(model: Any, P: Any, t: np.ndarray) -> tuple[np.ndarray | None, np.ndarray]:
+    """The plant's response matrix to every declared external load and the loads' held samples
+    ``[f_1, m_1, f_2, m_2, ...]`` at the control instants (``None`` when there are none)."""
+    loads = getattr(model, "disturbances", None) or {}
+    if not loads:
+        return None, np.zeros((t.size, 0))
+    from vdcgraph.control.open_loop import sample_signal
+
+    blocks, values = [], []
+    for load in loads.values():
+        name, _, port = load.port.rpartition(".")
+        blocks.append(P.load_input(model.index(name), port))
+        values += [sample_signal(load.force, t), sample_signal(load.moment, t)]
+    return np.hstack(blocks), np.column_stack(values)
 
 
 def _task_columns(model: Any, P: Any, t: np.ndarray, ref: np.ndarray, series: dict[str, np.ndarray],
