@@ -1,6 +1,6 @@
 """Budget residuals of the power-flow audit (issue 6 closing note) and its cost.
 
-Marching on the converged damped plant (zeta 0.01, lp4@10 Hz damper, 4th-order 5 Hz tip low-pass; THEORY 3)
+Marching on the converged damped plant (zeta 0.01, lp4@10 Hz damper, 4th-order 5 Hz tip low-pass; docs/theory.md section 3)
 at N = 50, 100, 200, and the series law of the robust robots at K = 1, 2, 3.
 
     python benchmarks/bench_audit.py [duration]

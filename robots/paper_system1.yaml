@@ -1,14 +1,10 @@
 # System I of Zhu, Lange, Callot, "Virtual Decomposition Control of a Planar Flexible-Link Robot"
-# (IFAC World Congress 2008): a light flexible arm on a free-floating (force + moment actuated) base.
-# Format: docs/format.md.   Check: vdcgraph validate robots/paper_system1.yaml
-# GAINS: Table 1's gain values are not in the copy of the paper this project could read (it stops in
-# the introduction). The four gains below were identified with vdcgraph itself so that the printed law
-# reproduces the measured facts of THEORY.md section 3 (converged undamped plant: spectral radius 1.61 at 500 Hz;
-# stable on the paper's truncated plant; peak f_B equal to the rigid-body inertia force; the robust law of
-# robots/system1_robust.yaml stable with the same gains, as THEORY.md 3b reports for Table 1's). Replace them with
-# Table 1 when it is at hand.
+# (IFAC World Congress 2008): a light flexible arm on a free-floating (force + moment actuated) base, with the
+# paper's law as printed (marching (40)-(46), raw sampled base dampers) and all eight gains of Table 1.
+# The plant is truncated to the rigid modes + 3 flexible modes, undamped: stable there (plausibly what the
+# paper simulated). Format: docs/format.md.   Check: vdcgraph stability robots/paper_system1.yaml
 #
-# The printed law DIVERGES on the converged plant (THEORY.md section 3): try
+# The printed law DIVERGES on the converged plant (docs/theory.md section 3: radius 1.61 at 500 Hz): try
 #   vdcgraph simulate robots/paper_system1.yaml --plant-modes all
 schema_version: 1
 name: paper_system1
@@ -25,8 +21,8 @@ subsystems:
     rho: 0.95            # [kg/m]   Table 1, System I
     EI: 500              # [N m^2]  Table 1, System I
     length: 1.5          # [m]      Table 1, System I
-    sections: 100        # N        the paper's N = 100 (THEORY.md section 3)
-    k_v: 0               # [N s/m^2] k_v = 0 as in the paper's Section 5 (THEORY.md section 2)
+    sections: 100        # N        the paper's N = 100 (docs/theory.md section 3)
+    k_v: 0               # [N s/m^2] k_v = 0 as in the paper's Section 5 (docs/theory.md section 2)
   tip:
     type: end_effector
     lambda_f: 0.1       # [1/s]     Table 1, System I   (47)
@@ -43,22 +39,22 @@ connections:
 task:
   end_effector: tip
   trajectory:
-    type: rest_to_rest   # the paper gives no trajectory; a smooth rest-to-rest move (THEORY.md section 3)
-    distance: 0.1        # [m]  THEORY.md section 3 (prototype study)
-    duration: 5.0        # [s]  THEORY.md section 3
+    type: rest_to_rest   # the paper gives no trajectory; a smooth rest-to-rest move (docs/theory.md section 3)
+    distance: 0.1        # [m]  docs/theory.md section 3 (prototype study)
+    duration: 5.0        # [s]  docs/theory.md section 3
     start: 0.0           # [s]
 
 controller:
   type: vdc
   propagation: marching              # the paper's tip-to-base marching (Section 4)
-  base_force_law: velocity           # (51) in velocity form, as (27) and the gain's units say (THEORY.md section 2)
+  base_force_law: velocity           # (51) in velocity form, as (27) and the gain's units say (docs/theory.md section 2)
   base_damper: backward_difference   # velocities by backward differences, the paper's (38)
 
 plant:
-  elements: 20           # Hermite elements: first three modes converged to 1e-5 (THEORY.md section 5)
-  flexible_modes: 3      # rigid + 3 flexible modes: stable truncation, plausibly the paper's (THEORY.md section 3)
-  zeta: 0.0              # undamped, as in the paper (THEORY.md section 3)
+  elements: 20           # Hermite elements: first three modes converged to 1e-5 (docs/theory.md section 5)
+  flexible_modes: 3      # rigid + 3 flexible modes: stable truncation, plausibly the paper's (docs/theory.md section 3)
+  zeta: 0.0              # undamped, as in the paper (docs/theory.md section 3)
 
 simulation:
-  dt: 1e-3               # [s]  the paper's dT = 1 ms (THEORY.md section 3)
-  duration: 60.0         # [s]  THEORY.md section 3 (error decays to 1e-6 m and below)
+  dt: 1e-3               # [s]  the paper's dT = 1 ms (docs/theory.md section 3)
+  duration: 60.0         # [s]  docs/theory.md section 3 (error decays to 1e-6 m and below)

@@ -1,5 +1,5 @@
 # The classical rotary flexible arm: a motor hub on a fixed pivot (y(0) = 0, moment actuated) driving one
-# flexible link (System I material) with an end effector at its free tip. THEORY.md section 4: the pivot
+# flexible link (System I material) with an end effector at its free tip. docs/theory.md section 4: the pivot
 # constrains the base displacement, so the controller releases the corresponding required tip value.
 # TASK: a hub rotation by 0.1 rad. The task section names tip motions only, so it is written as the tip
 # displacement of a rigid rotation: 0.1 rad x 1.5 m = 0.15 m (rest to rest in 5 s).

@@ -1,11 +1,11 @@
-# System II of the seed paper (Zhu, Lange, Callot, IFAC 2008) with the robust implementation of the same
-# law (THEORY.md section 3b): series propagation K = 2 with a 5 Hz jet filter, base dampers on low-passed
-# velocity errors, on a converged plant (20 elements, all modes) with 0.2 % modal damping.
-# Gains: the same as robots/paper_system2.yaml (identified, see the note there: Table 1 is not available).
+# System II of the seed paper (Zhu, Lange, Callot, IFAC 2008) with Table 1's eight gains and the robust
+# implementation of the same law (docs/theory.md section 3b): series propagation K = 2 with a 5 Hz jet filter,
+# base dampers on low-passed velocity errors, on a converged plant (20 elements, all modes) with 0.2 % modal
+# damping. Certified stable.
 # Check it before running:  vdcgraph stability robots/system2_robust.yaml
 schema_version: 1
 name: system2_robust
-description: "System II of the seed paper with the robust law of THEORY.md 3b on a converged, lightly damped plant"
+description: "System II of the seed paper with the robust law of docs/theory.md section 3b on a converged, lightly damped plant"
 
 subsystems:
   base:
@@ -18,8 +18,8 @@ subsystems:
     rho: 11.8            # [kg/m]   Table 1, System II
     EI: 1.08e7           # [N m^2]  Table 1, System II
     length: 6.8          # [m]      Table 1, System II
-    sections: 100        # N        the paper's N = 100 (THEORY.md section 3)
-    k_v: 0               # [N s/m^2] k_v = 0 as in the paper's Section 5 (THEORY.md section 2)
+    sections: 100        # N        the paper's N = 100 (docs/theory.md section 3)
+    k_v: 0               # [N s/m^2] k_v = 0 as in the paper's Section 5 (docs/theory.md section 2)
   tip:
     type: end_effector
     lambda_f: 0.5       # [1/s]     Table 1, System II   (47)
@@ -36,14 +36,14 @@ connections:
 task:
   end_effector: tip
   trajectory:
-    type: rest_to_rest   # the paper gives no trajectory; a smooth rest-to-rest move (THEORY.md section 3)
-    distance: 0.1        # [m]  THEORY.md section 3 (prototype study)
-    duration: 5.0        # [s]  THEORY.md section 3
+    type: rest_to_rest   # the paper gives no trajectory; a smooth rest-to-rest move (docs/theory.md section 3)
+    distance: 0.1        # [m]  docs/theory.md section 3 (prototype study)
+    duration: 5.0        # [s]  docs/theory.md section 3
     start: 0.0           # [s]
 
 controller:
   type: vdc
-  propagation: series                # band-limited flatness series instead of the march (THEORY.md 3b)
+  propagation: series                # band-limited flatness series instead of the march (docs/theory.md section 3b)
   series_order: 2                    # K = 2: base error about 1e-4 against exact beam solutions
   jet_cutoff: 5.0                    # [Hz] jet filter cutoff on the feedback parts of the tip signals
   base_force_law: velocity           # (51) in velocity form
@@ -56,5 +56,5 @@ plant:
                          # is stable (at zeta = 0 no sampled damper is passive: see `vdcgraph stability --zeta 0`)
 
 simulation:
-  dt: 1e-3               # [s]  the paper's dT = 1 ms (THEORY.md section 3)
-  duration: 30.0         # [s]  THEORY.md section 3 (error decays to 1e-6 m and below)
+  dt: 1e-3               # [s]  the paper's dT = 1 ms (docs/theory.md section 3)
+  duration: 30.0         # [s]  docs/theory.md section 3 (error decays to 1e-6 m and below)

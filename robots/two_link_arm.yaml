@@ -1,7 +1,7 @@
 # Two flexible links joined by an actuated revolute joint on a free-floating base (issue 5): System I's
 # material cut into two 0.75 m halves with a motor between them. Base gains are 0.2 x those of
 # robots/paper_system1.yaml; the joint law is tau = tau_r + k_q (qd_r - qd), qd_r = qd_d + lambda_q (q_d - q)
-# (THEORY.md section 4), on filtered velocity errors; the plant is converged with 0.2 % modal damping.
+# (docs/theory.md section 4), on filtered velocity errors; the plant is converged with 0.2 % modal damping.
 # The task moves the tip by 0.1 m in 5 s while the joint holds q_d = 0.
 # Format: docs/format.md.   Check: vdcgraph validate robots/two_link_arm.yaml; vdcgraph stability ...
 schema_version: 1
@@ -52,7 +52,7 @@ task:
 
 controller:
   type: vdc
-  propagation: series                # K = 2 series, segment by segment (THEORY.md 3b)
+  propagation: series                # K = 2 series, segment by segment (docs/theory.md section 3b)
   series_order: 2
   jet_cutoff: 5.0                    # [Hz]
   base_force_law: velocity

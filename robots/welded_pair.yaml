@@ -1,5 +1,5 @@
 # System I of the seed paper cut into two welded halves: two 0.75 m links joined by a rigid cut
-# ([half1.T, half2.B]), otherwise exactly robots/system1_robust.yaml. THEORY.md section 4 ("Rigid cut"): the
+# ([half1.T, half2.B]), otherwise exactly robots/system1_robust.yaml. docs/theory.md section 4 ("Rigid cut"): the
 # pair must behave exactly as the one 1.5 m link, N/2 controller sections and N/2 plant elements per half
 # against N and N. The plant frequencies equal system1_robust's to 1e-9 (tests/plant/test_multilink.py).
 # Format: docs/format.md.   Check: vdcgraph validate robots/welded_pair.yaml
@@ -38,7 +38,7 @@ subsystems:
 
 connections:
   - [base.T, half1.B]
-  - [half1.T, half2.B]   # a rigid cut: same V and F on both sides (THEORY.md section 1)
+  - [half1.T, half2.B]   # a rigid cut: same V and F on both sides (docs/theory.md section 1)
   - [half2.T, tip.B]
 
 task:

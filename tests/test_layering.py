@@ -1,4 +1,4 @@
-"""The house rules of LAYOUT.md, checked on the source: plant and controller never import each other,
+"""The house rules of the layout (README, Layout), checked on the source: plant and controller never import each other,
 and nothing below the CLI knows Rerun or matplotlib except the viewer and the report modules."""
 
 from __future__ import annotations

@@ -1,4 +1,4 @@
-"""The robust law on a converged, lightly damped plant (issue 4's numbers; THEORY.md section 3b)."""
+"""The robust law on a converged, lightly damped plant (issue 4's numbers; docs/theory.md section 3b)."""
 
 from __future__ import annotations
 
@@ -58,7 +58,7 @@ def test_undamped_plant_is_slowly_unstable_through_aliased_modes(name):
     report = stability(vdcgraph.load_robot(name).with_overrides(plant={"zeta": 0.0}))
     worst = report.least_stable[0]
     assert report.verdict == "unstable"
-    assert 1e-4 < worst.growth_rate < 1e-2  # of order 1e-3 /s (THEORY.md 3b: 2.9e-3, 2.2e-3)
+    assert 1e-4 < worst.growth_rate < 1e-2  # of order 1e-3 /s (docs/theory.md section 3b: 2.9e-3, 2.2e-3)
     assert "aliased to" in worst.where
 
 

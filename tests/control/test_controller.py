@@ -40,7 +40,7 @@ def test_compiled_equals_readable_on_a_run(robot_variant, variant):
         slow.step(s2, y, ref[k], u2, l2)
         worst = max(worst, float(np.abs(u1 - u2).max()), float(np.abs(l1 - l2).max()))
         plant.step(x, u2)
-    # Same arithmetic in another order: equal to round-off times the march's amplification (THEORY.md
+    # Same arithmetic in another order: equal to round-off times the march's amplification (docs/theory.md
     # section 3b measures 1e9 for the marching), which here leaves about 1e-6 of the command scale.
     scale = float(np.abs(u2).max())
     assert worst < 1e-5 * scale, worst

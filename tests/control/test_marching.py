@@ -36,7 +36,7 @@ def test_base_wrench_error_is_first_order_in_dx():
     errs = np.array(errs)
     ratios = errs[:-1] / errs[1:]
     assert np.all(np.abs(ratios - 2.0) < 0.4), ratios  # halves when N doubles, within 20 %
-    assert errs[1, 0] < 0.05  # about 3 % at N = 100 (THEORY.md section 2)
+    assert errs[1, 0] < 0.05  # about 3 % at N = 100 (docs/theory.md section 2)
 
 
 def test_rigid_motion_needs_no_wrench():

@@ -66,7 +66,7 @@ def _errors(sol: Harmonic, K: int, t: float = 0.013) -> tuple[float, float]:
     """(relative base-wrench error, worst relative base-velocity error) of the K-term series."""
     out = series_operator(K, RHO, EI, L) @ sol.jet(K, t)
     ex = sol.base(t)
-    # f_B = EI y'''(0), m_B = -EI y''(0) (THEORY section 2); 2-norm of (f_B [N], m_B [N m]).
+    # f_B = EI y'''(0), m_B = -EI y''(0) (docs/theory.md section 2); 2-norm of (f_B [N], m_B [N m]).
     w_err = np.hypot(EI * (out[3] - ex[3]), EI * (out[2] - ex[2]))
     wrench = np.hypot(EI * ex[3], EI * ex[2])
     v_err = max(abs(out[4] - ex[4]) / abs(ex[4]), abs(out[5] - ex[5]) / abs(ex[5]))
@@ -132,7 +132,7 @@ def test_field_operator_agrees_with_base_operator():
 #   sin(beta (l-x)):           K=1 4.6e-2 / 1.2e-2,  K=2 8.8e-5 / 9.6e-6,  K=3 3.5e-8 / 2.1e-9
 #   sin(beta x)+cosh(beta x):  K=1 3.6e-1 / 3.5e-2,  K=2 1.2e-3 / 4.4e-5,  K=3 6.7e-7 / 1.3e-8
 #   the 4-function mix below:  K=1 1.5e-1 / 6.4e-2,  K=2 4.6e-4 / 7.8e-5,  K=3 2.6e-7 / 2.3e-8
-# The first reproduces THEORY 3b's "5e-2, 1e-4, 4e-8"; the second (base values small against the
+# The first reproduces docs/theory.md section 3b's "5e-2, 1e-4, 4e-8"; the second (base values small against the
 # tip values: sin(beta x) vanishes at the base) is about 10x harder.
 _THEORY = (5e-2, 1e-4, 4e-8)
 _CASES = {
@@ -157,7 +157,7 @@ def test_base_error_against_exact_harmonic_solution(case):
 
 
 def test_theory_figures_are_reproduced_to_a_factor_two():
-    """THEORY 3b: base error about 5e-2, 1e-4, 4e-8 for K = 1, 2, 3 (on sin(beta (l - x)) cos wt)."""
+    """docs/theory.md section 3b: base error about 5e-2, 1e-4, 4e-8 for K = 1, 2, 3 (on sin(beta (l - x)) cos wt)."""
     sol = _CASES["sin_from_tip"][0]
     for K, level in zip((1, 2, 3), _THEORY):
         w, _ = _errors(sol, K)

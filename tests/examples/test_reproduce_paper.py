@@ -23,7 +23,7 @@ def test_reproduction_numbers_and_figures(tmp_path):
         assert r["max_tip_error"] < 5e-4
         assert r["final_tip_error"] < end_bound
         assert r["final_tip_angle"] < 1e-5
-        # Peak commands are the rigid-body inertia values (THEORY.md section 3: 0.043 N / 2.4 N).
+        # Peak commands are the rigid-body inertia values (docs/theory.md section 3: 0.043 N / 2.4 N).
         assert abs(r["peak_f_B"] / r["peak_f_rigid"] - 1) < 0.1
         assert abs(r["peak_m_B"] / r["peak_m_rigid"] - 1) < 0.1
     assert abs(rows["System I"]["peak_f_B"] - 0.043) < 0.002

@@ -1,5 +1,5 @@
 """The plant of a robot graph against physics: rigid cuts, locked and free hinges, a pinned base, rigid
-bodies, mirrored links, and the scale case (issue 5; THEORY.md sections 4 and 5)."""
+bodies, mirrored links, and the scale case (issue 5; docs/theory.md sections 4 and 5)."""
 
 from __future__ import annotations
 

@@ -1,6 +1,6 @@
 """The power-flow audit: each piece of the VDC stability argument checked on a run (issue 6).
 
-THEORY.md section 1: every subsystem i has ``d nu_i/dt = -s_i + p_B,i - sum p_T,i`` with
+docs/theory.md section 1: every subsystem i has ``d nu_i/dt = -s_i + p_B,i - sum p_T,i`` with
 ``p = (V_r - V) . (F_r - F)``; interior cuts cancel, the outer ports (actuated base, end effector) are
 dissipative, so ``sum nu`` does not increase. The audit computes every term from the plant's true state
 and the controller's required field on one consistent discretization (:mod:`.audit_flows`) and checks:
@@ -415,7 +415,7 @@ def evaluate(f: Flows) -> tuple[list[Check], dict[str, np.ndarray], dict[str, fl
                 reason += f" The {what} law injects energy: its damper acts with the wrong sign or lags too much."
             elif v != "pass":
                 v = "warn"
-                reason += (" The sampled port is not passive (THEORY 3, 3b: a sampled damper cannot be); the "
+                reason += (" The sampled port is not passive (docs/theory.md section 3, 3b: a sampled damper cannot be); the "
                            f"plant's damping removes {-float(W['link.damping'].sum()):.3g} J from nu meanwhile.")
         elif v == "fail":
             reason += f" The {what} injects energy: its required wrench law has the wrong sign."
@@ -522,11 +522,11 @@ def _outer_check(cid: str, item: str, what: str, c: np.ndarray, held: np.ndarray
         elif _verdict(r_law, tol) == "fail" or (filtered and v == "fail"):
             v = "warn"
             reason += (f" The law's damper acts through low-passes: a filtered, sampled damper is not passive "
-                       f"(THEORY 3b); a sign error would put in more than {100 * FILTERED_LAW_FAIL:.3g} %. The plant's "
+                       f"(docs/theory.md section 3b); a sign error would put in more than {100 * FILTERED_LAW_FAIL:.3g} %. The plant's "
                        f"damping acts on the errors with {damping_J:.3g} J meanwhile; stability rests on the certificate.")
         elif v != "pass":
             v = "warn"
-            reason += (" The sampled port is not passive (THEORY 3, 3b: a sampled damper cannot be); the "
+            reason += (" The sampled port is not passive (docs/theory.md section 3, 3b: a sampled damper cannot be); the "
                        f"plant's damping acts on the errors with {damping_J:.3g} J meanwhile.")
     elif v == "fail":
         reason += f" The {what} injects energy: its required wrench law has the wrong sign."
@@ -635,7 +635,7 @@ def evaluate_graph(f: Any) -> tuple[list[Check], dict[str, np.ndarray], dict[str
                 v = "warn"
                 reason += (f" The flow is the law's own term, but e_q is the velocity error through the damper's "
                            f"{j['order']} low-passes: above their cutoff its phase turns the product's sign (a filtered, "
-                           "sampled damper cannot be passive: THEORY 3b); the closed loop's stability rests on the "
+                           "sampled damper cannot be passive: docs/theory.md section 3b); the closed loop's stability rests on the "
                            "certificate and the plant's damping, not on this port.")
             else:
                 v = "fail"

@@ -6,7 +6,7 @@ of the link, projected onto the plant's Hermite space (nodal values and slopes `
 mesh nodes). That is all the audit needs: the controller's log adds its own view of the required port
 values (``y_r0 ... ydp_rl``).
 
-One consistent discretization (THEORY.md 1-2, issue 6 item 2). Everything of the link is evaluated in
+One consistent discretization (docs/theory.md section 1-2, issue 6 item 2). Everything of the link is evaluated in
 the plant's Hermite space with its mass and stiffness matrices M, K and its full set of modes (also the
 ones a truncated plant drops):
 

@@ -6,7 +6,7 @@ state ``x_k`` and the held command ``u_k``; from the controller's state after sa
 row, the solver's own required port rows ``(w, theta, f, m)`` (jets) of every node and the local tip jets of
 every link, re-derived with the solver's ``_propagate`` exactly as its ``step`` and ``required_fields`` do.
 
-Views of a port (THEORY.md 1 and 4). Every subsystem sees the required velocity and wrench at its ports:
+Views of a port (docs/theory.md section 1 and 4). Every subsystem sees the required velocity and wrench at its ports:
 
 * a flexible link: its required field (the series from its tip jets, at the plant's nodes, value, slope
   and their exact time derivatives), on one consistent discretization: the link's own Hermite mass and

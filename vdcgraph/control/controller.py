@@ -9,8 +9,8 @@ One sample k (``step``):
 1. velocities by backward differences of the measurements (38);
 2. the task: required tip velocities (47)-(48) and tip wrench (49)-(50);
 3. the required field of the link, tip to base, by one of two propagation methods:
-   ``marching`` (the paper's Section 4, corrected: THEORY.md section 2) or ``series`` (the band-limited
-   flatness series of THEORY.md section 3b, with a jet filter on the feedback parts);
+   ``marching`` (the paper's Section 4, corrected: docs/theory.md section 2) or ``series`` (the band-limited
+   flatness series of docs/theory.md section 3b, with a jet filter on the feedback parts);
 4. the base: required wrench f_Br = EI y_r'''(0), m_Br = -EI y_r''(0) (16) and the actuator laws
    (51)-(52), dampers on the velocity errors, optionally low-passed.
 
@@ -261,7 +261,7 @@ class MarchingVDC(SingleLinkVDC):
 
 @dataclass
 class SeriesVDC(SingleLinkVDC):
-    """Propagation by the band-limited flatness series of order K (THEORY.md section 3b).
+    """Propagation by the band-limited flatness series of order K (docs/theory.md section 3b).
 
     The desired trajectory's derivatives enter the tip jets exactly (feed-forward); the feedback parts
     of the tip signals pass a jet filter of order 2K + 2 and cutoff f_c, whose states are the filtered

@@ -1,6 +1,6 @@
 """State-variable low-pass ("jet") filter: a signal's filtered value and its time derivatives.
 
-THEORY.md section 3b (jet filter paragraph). The all-pole low-pass
+docs/theory.md section 3b (jet filter paragraph). The all-pole low-pass
 
     H(s) = alpha_0 / (s^m + alpha_(m-1) s^(m-1) + ... + alpha_1 s + alpha_0)                    (J1)
 

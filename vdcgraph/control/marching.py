@@ -3,7 +3,7 @@
 The required field y_r solves ``rho y_r_tt + EI y_r'''' + k_v (y_r_t - y_t) = 0`` (12). Given its tip
 values (y_r, y_r', y_r'', y_r''' at x = l) and the stored fields of the two previous samples, the
 discrete algorithm marches it node by node from j = N to j = 0 with explicit backward Euler steps.
-The printed (41)-(43) carry typos; this is the corrected form of THEORY.md section 2.
+The printed (41)-(43) carry typos; this is the corrected form of docs/theory.md section 2.
 
 For given histories the march is linear: the controllers built on it are compiled once into a single
 matrix (:mod:`vdcgraph.control.linear`), so the 1 kHz loop never runs this node loop.

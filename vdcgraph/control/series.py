@@ -1,6 +1,6 @@
 """The required field of a flexible link as a truncated flatness (power) series in the tip jets.
 
-THEORY.md section 3b, "Band-limited series instead of marching". With ``xi = l - x`` the required field
+docs/theory.md section 3b, "Band-limited series instead of marching". With ``xi = l - x`` the required field
 of the Euler-Bernoulli link ``rho y_tt + EI y'''' = 0`` (section 2, law (12) with ``k_v = 0``) is the
 exact power series
 
@@ -137,7 +137,7 @@ def series_operator(K: int, rho: float, EI: float, length: float) -> NDArray[np.
     ndarray, shape (6, 4 * (2K + 2))
         ``out = M @ J`` gives, at x = 0 (xi = l), the rows of :data:`BASE_OUTPUTS`:
         ``[y_r(0) [m], y_r'(0) [1], y_r''(0) [1/m], y_r'''(0) [1/m^2], yd_r(0) [m/s], yd_r'(0) [1/s]]``.
-        The required base wrench is ``f_Br = EI * out[3]``, ``m_Br = -EI * out[2]`` (THEORY section 2).
+        The required base wrench is ``f_Br = EI * out[3]``, ``m_Br = -EI * out[2]`` (docs/theory.md section 2).
         The jet ``J`` is laid out as in the module docstring (:func:`jet_index`). The velocity rows use
         the odd derivatives ``1 .. 2K + 1``; the position rows the even ones ``0 .. 2K``.
     """

@@ -2,8 +2,8 @@
 
 The tree ``base -> ... -> end_effector`` is walked in the compiled orders of the model (``tip_to_base``
 for the required variables, then the commands); nothing here queries the graph after construction.
-Each flexible link carries the law of the seed paper's single link (THEORY.md section 2); the cuts and
-the other subsystems pass the required variables on (THEORY.md section 4):
+Each flexible link carries the law of the seed paper's single link (docs/theory.md section 2); the cuts and
+the other subsystems pass the required variables on (docs/theory.md section 4):
 
 - a rigid cut (weld): the same required motion and wrench on both sides;
 - a revolute joint between link 1's tip and link 2's base: ``y_rT1 = y_rB2``, ``y_r'T1 = y_r'B2 - q_r``,
@@ -283,7 +283,7 @@ class GraphVDC:
             tip_loc[0] += ref[: self.J]  # feed-forward: the desired trajectory's exact jets
             q_reps = [D[4 + i, : self.J] + ref[j.ref][: self.J] for i, j in enumerate(self.joints)]
             # The joint law uses the rate of the very q_r the fields use (its jet), so that the virtual
-            # power across the joint is exactly the law's term (THEORY.md section 4).
+            # power across the joint is exactly the law's term (docs/theory.md section 4).
             qd_r = [q[1] for q in q_reps]
         if self._release:
             self._apply_release(tip_loc, q_reps, s)

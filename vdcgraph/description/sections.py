@@ -319,7 +319,7 @@ BASE_DAMPER = Tagged(
 
 @dataclass(frozen=True, kw_only=True)
 class VdcControllerConfig:
-    """The VDC law of the paper (with the options of THEORY.md section 3b).
+    """The VDC law of the paper (with the options of docs/theory.md section 3b).
 
     Parameters
     ----------
@@ -383,18 +383,18 @@ CONTROLLER = Tagged(
 
 @dataclass(frozen=True, kw_only=True)
 class PlantConfig:
-    """The simulated plant (THEORY.md section 5).
+    """The simulated plant (docs/theory.md section 5).
 
     Parameters
     ----------
     elements : int
         Hermite beam elements per flexible link, >= 1. Default 20.
     flexible_modes : int or "all"
-        Flexible modes kept besides the rigid-body ones (modal truncation, THEORY.md section 3), or
+        Flexible modes kept besides the rigid-body ones (modal truncation, docs/theory.md section 3), or
         ``"all"``. Default ``"all"``.
     zeta : float
         Modal damping ratio of the flexible modes, >= 0. Default 0. No sampled controller is stable on a
-        perfectly undamped converged plant (THEORY.md section 3b): real structures have some damping.
+        perfectly undamped converged plant (docs/theory.md section 3b): real structures have some damping.
     EI_scale : float
         Plant EI = EI_scale * the controller's EI, > 0. Default 1.
     rho_scale : float

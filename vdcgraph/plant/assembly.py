@@ -166,7 +166,7 @@ def assemble(model: Any) -> Assembly:
             n_rigid += len(w) + len(th)
             for port in sub.tip_ports:
                 ports[(sub.index, port)] = (w, th)
-            # The base actuator's force does virtual work on y(0), its moment on y'(0) (THEORY.md 1).
+            # The base actuator's force does virtual work on y(0), its moment on y'(0) (docs/theory.md section 1).
             inputs[(sub.index, "f_B")] = w
             inputs[(sub.index, "m_B")] = th
             continue

@@ -32,7 +32,7 @@ class Port:
         ``"B"`` for the base port, ``"T"`` (or ``"T1"``, ``"T2"`` ...) for tip ports.
     dim : int
         Size of the velocity and of the wrench vector at the port (2 here: lateral velocity and
-        angular velocity [m/s, rad/s]; shear force and bending moment [N, N m]). THEORY.md section 1.
+        angular velocity [m/s, rad/s]; shear force and bending moment [N, N m]). docs/theory.md section 1.
     required : bool
         For a tip port: it must be connected (a base's ``T``). A link's ``T`` may stay free.
     doc : str

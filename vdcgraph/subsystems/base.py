@@ -1,4 +1,4 @@
-"""The actuated base: the root of every robot graph (THEORY.md section 4, "Actuated base").
+"""The actuated base: the root of every robot graph (docs/theory.md section 4, "Actuated base").
 
 The base drives the base port B of the first link through its own tip port ``T``. Which of the lateral
 force f_B and the moment m_B it controls is set by ``actuation``:

@@ -1,4 +1,4 @@
-"""A flexible link: a planar Euler-Bernoulli beam (THEORY.md section 2).
+"""A flexible link: a planar Euler-Bernoulli beam (docs/theory.md section 2).
 
 Lateral deflection y(x, t), 0 <= x <= length, base port ``B`` at x = 0 and tip port ``T`` at x = length.
 The controller discretizes the beam into ``sections`` sections for the tip-to-base propagation of the

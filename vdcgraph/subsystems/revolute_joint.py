@@ -1,6 +1,6 @@
 """A revolute joint: a massless actuated hinge between the tip of one subsystem and the base of the next.
 
-THEORY.md section 4, "Revolute joint". Across the joint the lateral displacement and the wrench pass
+docs/theory.md section 4, "Revolute joint". Across the joint the lateral displacement and the wrench pass
 unchanged; the slope jumps by the joint angle q::
 
     y_T = y_B,    y'_T = y'_B + q,    F_T = F_B,    m_B = m_T = tau

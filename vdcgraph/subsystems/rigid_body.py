@@ -1,6 +1,6 @@
 """A rigid body: a hub or payload with mass, inertia and named tip ports at given offsets.
 
-THEORY.md section 4, "Rigid body". Its motion is the velocity pair V_B = (v_B, w_B) of its base port B
+docs/theory.md section 4, "Rigid body". Its motion is the velocity pair V_B = (v_B, w_B) of its base port B
 (lateral velocity, angular velocity, global frame). A tip port i at the offset s_i along x from B moves
 as V_Ti = U_i V_B with U_i = [[1, s_i], [0, 1]], and
 
