@@ -1,7 +1,8 @@
 """Reproduce the seed paper's simulation figures (Figs. 2-7) and print their summary numbers.
 
-Figures 2-7 of the paper show, for System I and System II, the tip error, the tip angle, and the base
-force and moment during a rest-to-rest move. We run the bundled ``robots/paper_system1.yaml`` and
+Figures 2-7 of the paper show, for System I and System II, the tip position tracking (here y(l) against
+y_d(l), with the error below), the tip angle, and the base force and moment during a rest-to-rest move,
+with Table 1's gains. We run the bundled ``robots/paper_system1.yaml`` and
 ``robots/paper_system2.yaml`` (the paper's truncated, undamped plant; N = 100; dT = 1 ms) and draw the
 same quantities, with the rigid-body inertia force and moment drawn for comparison.
 
@@ -79,16 +80,26 @@ def plot(results: dict[str, Any], out_dir: Path) -> list[Path]:
     for label, r in results.items():
         f_rigid, m_rigid = rigid_body_commands(r)
         panels = [
-            ("tip error y_d(l) - y(l) [m]", [(r["tip_error"], "VDC")]),
+            ("tip position y(l) against y_d(l) [m], and the error y_d(l) - y(l) [m]",
+             [(r["y_d"], "desired y_d(l)"), (r["yl"], "actual y(l)"), (r["tip_error"], "error")]),
             ("tip angle y'(l) [rad]", [(r["ypl"], "VDC")]),
             ("base force f_B [N] and moment m_B [N m]",
              [(r["f_B"], "f_B"), (f_rigid, "rigid-body force"), (r["m_B"], "m_B"), (m_rigid, "rigid-body moment")]),
         ]
         for title, curves in panels:
-            fig, ax = plt.subplots(figsize=(6.4, 3.2))
+            tracking = curves[-1][1] == "error"
+            if tracking:  # Figs. 2 and 5: the tip follows y_d (top), and the error at its own scale (bottom)
+                fig, (ax, ax_e) = plt.subplots(2, 1, figsize=(6.4, 4.4), sharex=True)
+                ax_e.plot(r.t, curves[-1][0], lw=1.0, color="C3", label="y_d(l) - y(l)")
+                ax_e.set_ylabel("error [m]", fontsize=8)
+                ax_e.grid(alpha=0.3)
+                ax_e.set_xlabel("t [s]")
+                curves = curves[:-1]
+            else:
+                fig, ax = plt.subplots(figsize=(6.4, 3.2))
+                ax.set_xlabel("t [s]")
             for y, name in curves:
-                ax.plot(r.t, y, lw=1.0, ls="--" if "rigid" in name else "-", label=name)
-            ax.set_xlabel("t [s]")
+                ax.plot(r.t, y, lw=1.0, ls="--" if "rigid" in name or "desired" in name else "-", label=name)
             ax.set_title(f"Fig. {fig_no} equivalent - {label}: {title}", fontsize=9)
             ax.grid(alpha=0.3)
             if len(curves) > 1:

@@ -1,8 +1,8 @@
 # The scale case (issue 5): ten flexible links (System I material, 0.75 m each, 7.5 m in all) joined by nine
 # actuated revolute joints on a free-floating base, end effector at the last tip. Plant: 10 x 20 elements
 # (200 Hermite elements, 411 coordinates), all modes, 0.2 % modal damping. The joints hold q_d = 0 (no
-# task.joints). Gains are first guesses copied from robots/two_link_arm.yaml: tune them with
-# `vdcgraph stability robots/chain10.yaml`.
+# task.joints). Gains are copied from robots/two_link_arm.yaml and certified as they are
+# (`vdcgraph stability robots/chain10.yaml`).
 # Format: docs/format.md.   Check: vdcgraph validate robots/chain10.yaml
 schema_version: 1
 name: chain10
@@ -12,8 +12,8 @@ subsystems:
   base:
     type: base
     actuation: free      # force and moment at the base
-    k_fB: 0.2           # [N s/m]      as robots/two_link_arm.yaml
-    k_mB: 0.49          # [N m s/rad]  as robots/two_link_arm.yaml
+    k_fB: 1.0           # [N s/m]      as robots/two_link_arm.yaml (0.2 x Table 1's System I)
+    k_mB: 0.5           # [N m s]      as robots/two_link_arm.yaml
   link1: &link           # every link shares these parameters (YAML merge keys below)
     type: flexible_link
     rho: 0.95            # [kg/m]   System I

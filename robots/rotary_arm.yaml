@@ -12,7 +12,7 @@ subsystems:
   hub:
     type: base
     actuation: pivot     # moment only, y(0) = 0
-    k_mB: 2.45          # [N m s/rad]  as robots/system1_robust.yaml (to be tuned with `vdcgraph stability`)
+    k_mB: 2.5           # [N m s]      Table 1's System I (certified with `vdcgraph stability`)
   link:
     type: flexible_link
     rho: 0.95            # [kg/m]   System I

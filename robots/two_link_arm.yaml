@@ -1,6 +1,6 @@
 # Two flexible links joined by an actuated revolute joint on a free-floating base (issue 5): System I's
-# material cut into two 0.75 m halves with a motor between them. Base gains are 0.2 x those of
-# robots/paper_system1.yaml; the joint law is tau = tau_r + k_q (qd_r - qd), qd_r = qd_d + lambda_q (q_d - q)
+# material cut into two 0.75 m halves with a motor between them. Base gains are 0.2 x Table 1's (System I,
+# robots/paper_system1.yaml; link 1 has 8 x less inertia than the whole arm, certified with `vdcgraph stability`); the joint law is tau = tau_r + k_q (qd_r - qd), qd_r = qd_d + lambda_q (q_d - q)
 # (docs/theory.md section 4), on filtered velocity errors; the plant is converged with 0.2 % modal damping.
 # The task moves the tip by 0.1 m in 5 s while the joint holds q_d = 0.
 # Format: docs/format.md.   Check: vdcgraph validate robots/two_link_arm.yaml; vdcgraph stability ...
@@ -12,8 +12,8 @@ subsystems:
   base:
     type: base
     actuation: free      # force and moment at the base (the paper's free-floating space system)
-    k_fB: 0.2           # [N s/m]      0.2 x robots/paper_system1.yaml's 1.0
-    k_mB: 0.49          # [N m s/rad]  0.2 x robots/paper_system1.yaml's 2.45
+    k_fB: 1.0           # [N s/m]      0.2 x Table 1's 5 (System I)
+    k_mB: 0.5           # [N m s]      0.2 x Table 1's 2.5 (System I)
   link1:
     type: flexible_link
     rho: 0.95            # [kg/m]   System I

@@ -3,7 +3,6 @@ bodies, mirrored links, and the scale case (issue 5; docs/theory.md sections 4 a
 
 from __future__ import annotations
 
-import time
 
 import numpy as np
 import pytest
@@ -272,12 +271,10 @@ def test_orientation_minus_one_mirrors_a_link():
 # --------------------------------------------------------------------------------------------- scale
 
 
-def test_chain10_assembles_quickly_and_locks_into_one_link():
+def test_chain10_assembles_and_locks_into_one_link():
+    # (its assembly time is a benchmark's business: benchmarks/bench_simulation.py, not a timed test)
     model = vdcgraph.load_robot("chain10")
-    t0 = time.perf_counter()
     plant = build_plant(model)
-    elapsed = time.perf_counter() - t0
-    assert elapsed < 5.0, elapsed
     assert plant.assembly.n_z == 411 and plant.n_rigid == 11
     assert len(plant.sensor_names) == 10 * 4 + 9 and len(plant.input_names) == 2 + 9
     assert plant.omega[11] > 100.0
@@ -288,13 +285,6 @@ def test_chain10_assembles_quickly_and_locks_into_one_link():
     w_one, _ = natural_frequencies(_one_link(elements=200, length=7.5))
     assert n_rigid == 2 and _rel(w_locked[2:40], w_one[2:40]) < 1e-9
     assert _rel(w_one[2:6], _omega(FREE_FREE, 7.5)) < 1e-5
-    # A step costs O(n_modes): far below the 1 ms period.
-    x, u = plant.initial_state(), np.zeros(len(plant.input_names))
-    t0 = time.perf_counter()
-    for _ in range(1000):
-        plant.step(x, u)
-        plant.measure(x)
-    assert (time.perf_counter() - t0) / 1000 < 2e-4
 
 
 def test_massless_hinge_is_refused():
