@@ -158,3 +158,27 @@ def test_bad_input_is_a_located_error_with_exit_2(tmp_path, capsys):
     assert _cli([str(tmp_path / "empty")]) == 2
     err = capsys.readouterr().err
     assert "not a saved run" in err and "Traceback" not in err
+
+
+def test_end_effector_budget_holds_the_integral_terms(robust1):
+    """(49)-(50) with Table 1's gains: the end effector's nu = 1/2 k_fI (int e_f)^2 + 1/2 k_mI (int e_m)^2 is
+    non-zero and its budget closes."""
+    b = robust1.check("budget.tip")
+    assert b.verdict == "pass", b.reason
+    assert b.details["nu_max_J"] > 0.0
+    assert b.value < 0.01
+
+
+def test_integral_term_with_the_wrong_sign_fails_the_end_effector_budget(monkeypatch):
+    """A law that subtracts its integral term (f_Tr = k_fv e - k_fI int e) while the accounting says
+    +1/2 k_fI (int e)^2 is caught at the end effector's budget."""
+    import vdcgraph.control.controller as ctl
+
+    def wrong(p, e_f, e_m, int_f, int_m):
+        return p.k_fv * e_f - p.k_fI * int_f, p.k_mv * e_m - p.k_mI * int_m
+
+    monkeypatch.setattr(ctl, "required_tip_wrench", wrong)
+    model = vdcgraph.load_robot("system1_robust")
+    r = audit(model, T, controller=build_controller(model, compiled=False), mesh_study=False)
+    assert r.check("budget.tip").verdict == "fail", r.check("budget.tip").reason
+    assert r.check("budget.link").verdict == "pass"

@@ -117,3 +117,12 @@ def test_spacecraft_body_and_free_appendage():
                 "cut.hub.R->right.B"):
         assert r.check(cid).verdict == "pass", r.check(cid).reason
     assert r.check("outer.left.T").verdict != "fail"  # the released free tip
+
+
+def test_graph_end_effector_budget_holds_the_integral_terms():
+    """welded_pair carries Table 1's tip wrench gains: the graph audit's end-effector budget includes the
+    integral terms' nu and passes."""
+    r = audit(vdcgraph.load_robot("welded_pair"), 6.0)
+    b = r.check("budget.tip")
+    assert b.verdict == "pass", b.reason
+    assert b.details["nu_max_J"] > 0.0

@@ -446,3 +446,12 @@ def test_layout_and_series_walk_agree_with_the_plant(multi):
     tip = res.model.subsystem("tip")
     assert px[(tip.index, "B")] == pytest.approx(1.5 if res.model.name == "two_link_arm" else 3.5)
     assert full.x_range == pytest.approx((0.0, 1.5) if res.model.name == "two_link_arm" else (-3.5, 3.5))
+
+
+def test_tip_wrench_law_series_are_recorded(recording, run):
+    """(49)-(50): the required tip wrench and the integrals behind it are in the recording, step by step."""
+    for name in ("f_Tr", "m_Tr", "int_ef", "int_em"):
+        step, values = _temporal(recording, f"/series/{name}", "Scalars:scalars")
+        np.testing.assert_array_equal(step, np.arange(run.t.size))
+        np.testing.assert_array_equal(np.array([v[0] for v in values]), run.series[name])
+    assert np.abs(run.series["m_Tr"]).max() > 0.0  # Table 1's gains are not zero

@@ -119,6 +119,7 @@ _JOINT_PLOTS = [
 _TABS = [
     ("Base motion", ["y0", "yp0", "y_r0", "yp_r0"]),
     ("Required velocities", ["yd_r0", "ydp_r0", "yd_rl", "ydp_rl"]),
+    ("Tip wrench law (49)-(50)", ["f_Tr", "m_Tr", "int_ef", "int_em"]),
     ("Joint velocities [rad/s]", ["qd_r"]),
     ("Rigid bodies", ["w", "theta", "f", "m"]),
     ("Link ends", ["y0", "yp0", "yl", "ypl"]),
@@ -128,6 +129,7 @@ _LABELS = {
     "f_B": "f_B applied", "f_Br": "f_Br required", "m_B": "m_B applied", "m_Br": "m_Br required",
     "y0": "y(0)", "yp0": "y'(0)", "y_r0": "y_r(0)", "yp_r0": "y_r'(0)",
     "yd_r0": "v_r(0)", "ydp_r0": "w_r(0)", "yd_rl": "v_r(l)", "ydp_rl": "w_r(l)",
+    "f_Tr": "f_Tr required [N]", "m_Tr": "m_Tr required [N m]", "int_ef": "int e_f [m]", "int_em": "int e_m [rad]",
     "q": "q actual", "q_r": "q_r required", "qd_r": "qd_r required", "tau": "tau applied",
     "tau_r": "tau_r required", "w": "w(B)", "theta": "theta(B)", "f": "f applied", "m": "m applied",
 }
