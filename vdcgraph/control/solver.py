@@ -564,12 +564,11 @@ def build_graph_solver(model: Any, dT: float) -> GraphVDC:
 
     sensors = tuple(signals.sensor_names(model))
     inputs = tuple(signals.input_names(model))
-    index = {name: i for i, name in enumerate(sensors)}
+    index = signals.sensor_index(model)
     ees = model.of_type("end_effector")
     if len(ees) != 1:
         raise NotImplementedError("the VDC solver needs exactly one end effector (the task) so far")
     base_sub = model.subsystems[model.root]
-    single = len(model.of_type("flexible_link")) == 1 and len(model.subsystems) == 3
     nodes: list[_Node] = []
     at: dict[int, int] = {}  # model index -> node index
     for i in model.base_to_tip:
@@ -586,21 +585,20 @@ def build_graph_solver(model: Any, dT: float) -> GraphVDC:
         if sub.type == "flexible_link":
             if getattr(p, "k_v", 0.0) > 0.0:
                 raise NotImplementedError("the graph solver assumes k_v = 0 (the paper's setting)")
-            pre = "" if single else f"{sub.name}."
             n = _Node("link", sub.name, parent, offset, rho=float(p.rho), EI=float(p.EI), length=float(p.length),
                       N=int(p.sections), o=float(getattr(p, "orientation", 1)),
-                      meas=tuple(index[pre + q] for q in ("y0", "yp0", "yl", "ypl")))
+                      meas=tuple(index[(sub.index, q)] for q in signals.LINK_SENSORS))
         elif sub.type == "revolute_joint":
             if p.locked:
                 n = _Node("weld", sub.name, parent, offset)  # a locked joint is a rigid cut
             else:
                 pole, order = _damper(getattr(p, "damper", None), dT)
                 n = _Node("joint", sub.name, parent, offset, k_q=float(p.k_q), lambda_q=float(p.lambda_q),
-                          pole=pole, order=order, meas=(index[f"{sub.name}.q"],),
+                          pole=pole, order=order, meas=(index[(sub.index, "q")],),
                           trajectory=model.task.joint_trajectory(sub.name))
         elif sub.type == "rigid_body":
             n = _Node("body", sub.name, parent, offset, mass=float(p.mass), inertia=float(p.inertia),
-                      com=float(p.com), meas=(index[f"{sub.name}.w"], index[f"{sub.name}.theta"]),
+                      com=float(p.com), meas=(index[(sub.index, "w")], index[(sub.index, "theta")]),
                       actuated=bool(p.actuated), k_f=float(p.k_f or 0.0), k_m=float(p.k_m or 0.0))
         elif sub.type == "end_effector":
             n = _Node("ee", sub.name, parent, offset)

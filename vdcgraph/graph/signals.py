@@ -32,7 +32,8 @@ from __future__ import annotations
 from dataclasses import dataclass
 from typing import Any
 
-__all__ = ["LINK_SENSORS", "Signal", "input_names", "input_signals", "sensor_names", "sensor_signals"]
+__all__ = ["LINK_SENSORS", "Signal", "input_names", "input_signals", "sensor_index", "sensor_names",
+           "sensor_signals"]
 
 LINK_SENSORS = ("y0", "yp0", "yl", "ypl")
 """Per-link measured quantities, in order: y(0), y'(0), y(l), y'(l) (local frame)."""
@@ -106,6 +107,12 @@ def input_signals(model: Any) -> tuple[Signal, ...]:
             out.append(Signal(f"{s.name}.f", s.index, "f", "N"))
             out.append(Signal(f"{s.name}.m", s.index, "m", "N m"))
     return tuple(out)
+
+
+def sensor_index(model: Any) -> dict[tuple[int, str], int]:
+    """Position of every measured signal by ``(subsystem index, quantity)``: the one way to find a signal
+    (the bare-name exception of the module notes is applied by :func:`sensor_signals` only)."""
+    return {(s.subsystem, s.quantity): i for i, s in enumerate(sensor_signals(model))}
 
 
 def sensor_names(model: Any) -> tuple[str, ...]:

@@ -442,9 +442,12 @@ def _ports_from_plant(plant: Any, keys: Any, q: NDArray[np.float64]) -> dict[tup
     return out
 
 
-def _series_for(result: Any, name: str, link_name: str, n_links: int) -> NDArray[np.float64] | None:
-    key = name if n_links == 1 else f"{link_name}.{name}"
-    return result.series.get(key)
+def _series_for(result: Any, quantity: str, sub: Any) -> NDArray[np.float64] | None:
+    """The measured series of one subsystem's quantity, named as the plant names it (graph.signals)."""
+    from vdcgraph.graph.signals import sensor_index, sensor_names
+
+    i = sensor_index(result.model).get((sub.index, quantity))
+    return None if i is None else result.series.get(sensor_names(result.model)[i])
 
 
 def _ports_from_series(result: Any, model: Any, k: NDArray[np.int64]) -> dict[tuple[int, str], NDArray]:
@@ -454,15 +457,13 @@ def _ports_from_series(result: Any, model: Any, k: NDArray[np.int64]) -> dict[tu
     from ``<body>.w``, ``<body>.theta``; a joint's T is its B turned by ``<joint>.q``; the base's port is
     the base port of what hangs on it.
     """
-    n_links = len(model.of_type("flexible_link"))
-
     def sig(name: str) -> NDArray[np.float64] | None:
         a = result.series.get(name)
         return None if a is None else np.asarray(a, dtype=float)[k]
 
     def own_base(sub: Any) -> NDArray | None:
         if sub.type == "flexible_link":
-            w, th = (_series_for(result, n, sub.name, n_links) for n in ("y0", "yp0"))
+            w, th = (_series_for(result, n, sub) for n in ("y0", "yp0"))
             if w is None or th is None:
                 return None
             return np.stack([np.asarray(w, float)[k], _orientation(sub) * np.asarray(th, float)[k]])
@@ -491,7 +492,7 @@ def _ports_from_series(result: Any, model: Any, k: NDArray[np.int64]) -> dict[tu
         out[(sub.index, sub.base_port)] = b
         for port in sub.tip_ports:
             if sub.type == "flexible_link":
-                w, th = (_series_for(result, n, sub.name, n_links) for n in ("yl", "ypl"))
+                w, th = (_series_for(result, n, sub) for n in ("yl", "ypl"))
                 if w is not None and th is not None:
                     out[(sub.index, port)] = np.stack([np.asarray(w, float)[k],
                                                        _orientation(sub) * np.asarray(th, float)[k]])
@@ -595,7 +596,7 @@ def robot_frames(result: Any, rate_hz: float = 60.0) -> Frames:
         links = []
         flex = model.of_type("flexible_link")
         for sub in flex:
-            ends = [_series_for(result, n, sub.name, len(flex)) for n in ("y0", "yp0", "yl", "ypl")]
+            ends = [_series_for(result, n, sub) for n in ("y0", "yp0", "yl", "ypl")]
             if any(e is None for e in ends):
                 continue
             L = float(sub.params.length)
