@@ -1,0 +1,31 @@
+"""Every bundled robot gives what it gave before the controller took one path for every robot (issue 11):
+the certified spectral radius to 1e-9 relative, the commands and the tip error of a 3 s run to 1e-10 of
+their scale. The stored values (tests/data/one_path_reference.json) were computed at commit 0da4a0d, before the
+change, by tests/data/make_one_path_reference.py; a robot file whose gains change on purpose needs them
+recomputed."""
+
+from __future__ import annotations
+
+import json
+
+import numpy as np
+import pytest
+
+import vdcgraph
+from vdcgraph.analysis.stability import stability
+from tests.conftest import DATA, ROBOTS
+
+REFERENCE = json.loads((DATA / "one_path_reference.json").read_text())
+
+
+@pytest.mark.parametrize("name", sorted(REFERENCE))
+def test_same_results_as_before_one_path(name):
+    ref = REFERENCE[name]
+    model = vdcgraph.load_robot(ROBOTS / f"{name}.yaml")
+    assert stability(model).spectral_radius == pytest.approx(ref["spectral_radius"], rel=1e-9)
+    r = vdcgraph.simulate(model, duration=3.0)
+    k = np.array(ref["steps"])
+    for signal, values in ref["series"].items():
+        want = np.array(values)
+        scale = float(np.abs(want).max()) or 1.0
+        np.testing.assert_allclose(r.series[signal][k], want, rtol=0, atol=1e-10 * scale, err_msg=signal)
