@@ -11,7 +11,6 @@ import pytest
 import vdcgraph
 from vdcgraph.analysis.audit import audit, audit_run_dir
 from vdcgraph.control import build_controller, compile_linear
-from vdcgraph.control.controller import LOG_NAMES
 from vdcgraph.errors import ConfigError
 
 T = 6.0
@@ -59,26 +58,30 @@ def test_truncated_paper_plant_residual_is_explained_by_truncation():
     assert b.details["explained_truncation"] == pytest.approx(b.value, rel=0.1)
 
 
+def _compiled(ctrl):
+    return compile_linear(ctrl, n_meas=ctrl.n_meas, n_u=len(ctrl.input_names), n_log=len(ctrl.log_names))
+
+
 def _flipped_damper(model):
     ctrl = build_controller(model, compiled=False)
     ctrl.k_fB = -ctrl.k_fB  # a flipped sign in the base force damper
-    return compile_linear(ctrl, n_meas=4, n_u=2, n_log=len(LOG_NAMES))
+    return _compiled(ctrl)
 
 
 def _wrong_sign_mBr(model):
-    base = type(build_controller(model, compiled=False))
-
-    class WrongMBr(base):  # type: ignore[misc, valid-type]
-        def step(self, s, meas, ref, u, log=None):
-            log = np.zeros(len(LOG_NAMES)) if log is None else log
-            super().step(s, meas, ref, u, log)
-            m_Br = log[5]
-            u[1] -= 2.0 * m_Br  # the base applies -m_Br + k_mB e_m
-            log[5] = -m_Br
-
     ctrl = build_controller(model, compiled=False)
-    mutant = WrongMBr(**{f: getattr(ctrl, f) for f in ctrl.__dataclass_fields__ if f != "blocks"})
-    return compile_linear(mutant, n_meas=4, n_u=2, n_log=len(LOG_NAMES))
+    right = ctrl.step
+    i_mBr = ctrl.log_names.index("m_Br")
+
+    def wrong(s, meas, ref, u, log=None):
+        log = np.zeros(len(ctrl.log_names)) if log is None else log
+        right(s, meas, ref, u, log)
+        m_Br = log[i_mBr]
+        u[1] -= 2.0 * m_Br  # the base applies -m_Br + k_mB e_m
+        log[i_mBr] = -m_Br
+
+    ctrl.step = wrong
+    return _compiled(ctrl)
 
 
 @pytest.mark.parametrize("name", ["system1_robust", "system2_robust"])
@@ -172,7 +175,7 @@ def test_end_effector_budget_holds_the_integral_terms(robust1):
 def test_integral_term_with_the_wrong_sign_fails_the_end_effector_budget(monkeypatch):
     """A law that subtracts its integral term (f_Tr = k_fv e - k_fI int e) while the accounting says
     +1/2 k_fI (int e)^2 is caught at the end effector's budget."""
-    import vdcgraph.control.controller as ctl
+    import vdcgraph.control.solver as ctl
 
     def wrong(p, e_f, e_m, int_f, int_m):
         return p.k_fv * e_f - p.k_fI * int_f, p.k_mv * e_m - p.k_mI * int_m

@@ -86,3 +86,29 @@ def test_tip_wrench_law_is_49_50(name):
         assert names["int_ef"] == pytest.approx(integral[0], rel=1e-12)
         assert names["f_Tr"] == pytest.approx(p.k_fv * e[0] + p.k_fI * integral[0], rel=1e-12)
         assert names["m_Tr"] == pytest.approx(p.k_mv * e[1] + p.k_mI * integral[1], rel=1e-12)
+
+
+@pytest.mark.parametrize("variant", sorted(VARIANTS))
+def test_one_path_equals_the_single_link_oracle_in_closed_loop(robot_variant, variant):
+    """k_v > 0 and the tip low-pass in the graph solver: on the paper's link it equals the oracle (the former
+    single-link controller, tests/oracle/single_link.py) along a closed-loop run, to 1e-12 of the commands."""
+    from tests.oracle.single_link import build_single_link
+
+    model = robot_variant("paper_system1.yaml", VARIANTS[variant])
+    plant = build_plant(model)
+    graph, oracle = build_controller(model, compiled=False), build_single_link(model)
+    t = np.arange(2000) * model.simulation.dt
+    rg, ro = graph.reference(t), oracle.reference(t)
+    x = plant.initial_state()
+    sg, so = graph.initial_state(plant.measure(x)), oracle.initial_state(plant.measure(x))
+    ug, uo = np.zeros(2), np.zeros(2)
+    lg, lo = np.zeros(len(graph.log_names)), np.zeros(len(LOG_NAMES))
+    worst = scale = 0.0
+    for k in range(t.size):
+        y = plant.measure(x)
+        graph.step(sg, y, rg[k], ug, lg)
+        oracle.step(so, y, ro[k], uo, lo)
+        worst = max(worst, float(np.abs(ug - uo).max()), float(np.abs(lg[: lo.size] - lo).max()))
+        scale = max(scale, float(np.abs(uo).max()))
+        plant.step(x, uo)
+    assert worst <= 1e-12 * scale, (worst, scale)

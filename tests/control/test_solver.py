@@ -10,6 +10,7 @@ from vdcgraph.analysis.stability import stability
 from vdcgraph.control import build_controller
 from vdcgraph.control.solver import build_graph_solver
 from vdcgraph.plant import build_plant
+from tests.oracle.single_link import build_single_link
 
 
 def _drive(ctrl, meas, ref):
@@ -25,9 +26,11 @@ def _drive(ctrl, meas, ref):
 
 @pytest.mark.parametrize("name", ["paper_system1", "system1_robust", "paper_system2", "system2_robust"])
 def test_graph_solver_equals_single_link_law(name):
+    """The one path every robot takes equals the oracle (tests/oracle/single_link.py: an independent
+    reading of the seed paper's single-link law) to 1e-12."""
     model = vdcgraph.load_robot(name)
     plant = build_plant(model)
-    single = build_controller(model, compiled=False)
+    single = build_single_link(model)
     graph = build_graph_solver(model, model.simulation.dt)
     r = vdcgraph.simulate(model, duration=2.0)
     meas = np.column_stack([r[n] for n in plant.sensor_names])
@@ -51,7 +54,7 @@ def test_welded_halves_equal_one_link(robot_variant, method):
     r = vdcgraph.simulate(single, duration=3.0)
     cw = build_controller(welded, compiled=False)
     cs = build_controller(single, compiled=False)
-    assert sum(ln.N for ln in cw.links) == (cs.N if method == "marching" else sum(ln.N for ln in cw.links))
+    assert sum(ln.N for ln in cw.links) == sum(ln.N for ln in cs.links)
     a = _drive(cs, np.column_stack([r[n] for n in ("y0", "yp0", "yl", "ypl")]), cs.reference(r.t))
     b = _drive(cw, _welded_measurements(r), cw.reference(r.t))
     assert np.abs(a - b).max() <= 1e-9 * np.abs(a).max()
@@ -68,8 +71,8 @@ def test_two_link_arm_is_certified_and_tracks():
     assert stability(model).verdict == "stable"
     r = vdcgraph.simulate(model)
     assert r.summary["max_tip_error"] <= 1e-4
-    # Issue 5 asks 1e-7 m at 60 s; with this project's identified lambda_f = 0.1 /s it reaches about 1.6e-7.
-    assert abs(r["tip_error"][-1]) <= 2e-7
+    # Issue 5 asked 1e-7 m at 60 s: with 0.2 x Table 1's base gains it reaches 5.2e-8 m.
+    assert abs(r["tip_error"][-1]) <= 1e-7
     assert 0.0 < r.summary["peak_joint.tau"] < 0.02
 
 

@@ -147,7 +147,7 @@ def test_beam_shapes_equal_plant_and_controller_fields(recording, run):
         assert np.abs(y_plant - ref).max() > 100 * tol / scale  # the beam bends: the check is not vacuous
         rpts = np.asarray(req[j][0], dtype=np.float64)
         yr_true = undo_display(rerun_log.from_screen(rpts[:, 1]), ref, scale)
-        np.testing.assert_allclose(yr_true, C.required_field(s_state), rtol=0, atol=tol / scale + 1e-12)
+        np.testing.assert_allclose(yr_true, C.required_fields(s_state)["link"][1], rtol=0, atol=tol / scale + 1e-12)
 
 
 def test_series_controller_required_shape_uses_the_reference_row(tmp_path):
@@ -163,12 +163,12 @@ def test_series_controller_required_shape_uses_the_reference_row(tmp_path):
     k = int(step[j])
     i = int(np.flatnonzero(res.snapshots["k"] == k)[0])
     C = res.controller
-    want = C.required_field(res.snapshots["s"][i], C.reference(res.t[k : k + 1])[0])
+    x_want, want = C.required_fields(res.snapshots["s"][i], C.reference(res.t[k : k + 1])[0])["link"]
     pts = np.asarray(req[j][0], dtype=np.float64)
     ref = res.series["y0"][k] + res.series["yp0"][k] * pts[:, 0]
     got = undo_display(rerun_log.from_screen(pts[:, 1]), ref, scale)
     tol = 4 * np.finfo(np.float32).eps * max(1.0, np.abs(pts[:, 1]).max())
-    np.testing.assert_allclose(pts[:, 0], C.field_points(), rtol=0, atol=1e-6)
+    np.testing.assert_allclose(pts[:, 0], x_want, rtol=0, atol=1e-6)
     np.testing.assert_allclose(got, want, rtol=0, atol=tol / scale + 1e-12)
 
 

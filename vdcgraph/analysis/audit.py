@@ -174,7 +174,10 @@ def record(model: Any, duration: float | None = None, *, controller: Any = None,
 
     T = float(model.simulation.duration if duration is None else duration)
     P, C = _prepare(model, controller, plant)
-    graph = is_graph_controller(C)
+    # One flexible link on a free base (the seed paper's robot) keeps its dedicated audit (it also audits
+    # the marching); every other robot goes through the graph audit.
+    graph = not (len(P.assembly.links) == 1 and len(model.subsystems) == 3
+                 and P.assembly.input_names == ("f_B", "m_B")) and is_graph_controller(C)
     try:
         rec = GraphRecorder(model, P, C, T) if graph else AuditRecorder(model, P, C, T)
     except NotImplementedError as exc:
@@ -241,7 +244,7 @@ def audit(model: Any, duration: float | None = None, *, controller: Any = None, 
         "diverged": result.diverged, "diverged_at": result.summary.get("diverged_at"),
         "propagation": model.controller.propagation, "plant_zeta": float(model.plant.zeta),
         "plant_modes": f"{flows.info['n_modes_plant']} of {flows.info['n_modes_mesh']}",
-        "controller_class": flows.info["controller"], "numbers": numbers,
+        "numbers": numbers,
     }
     if model.controller.propagation == "series":
         meta["series_order"] = int(model.controller.series_order)
@@ -345,7 +348,7 @@ def evaluate(f: Flows) -> tuple[list[Check], dict[str, np.ndarray], dict[str, fl
             if wr > 0.5:
                 reason += (f" The {up} side's required {comp} is not the field's: a wrong required wrench "
                            f"in the controller (sign or gain) at this port.")
-            elif f.info["controller"] == "MarchingVDC":
+            elif f.info["propagation"] == "marching":
                 reason += " The march's required wrench and the field it marches differ at O(dx)."
         checks.append(Check(f"cut.{cut}", "cut", cut, v, max(wr, pw), {**TOLERANCES["cut_wrench"]},
                             reason, {"wrench_rel_f": errs[0], "wrench_rel_m": errs[1], "power_rel": pw,

@@ -49,50 +49,46 @@ def field_projector(controller: Any, plant: Any, link: int = 0) -> Any:
     """A function ``(k, s, ref_k) -> z_r`` giving the controller's required field of a link as the plant's
     local Hermite DOFs ``(w_0, th_0, ..., w_n, th_n)`` after sample k.
 
-    * Series (:class:`~vdcgraph.control.SeriesVDC`): the series (S) evaluated at the plant's nodes, value
-      and slope, from the jet states plus the reference row (exact: no interpolation).
-    * Marching (:class:`~vdcgraph.control.MarchingVDC`): the stored field ``Y1`` at the N + 1 march nodes,
-      through a not-a-knot cubic spline (values and slopes at the plant nodes; O(dx^4), far below the
-      march's own O(dx)).
+    * Series: the series evaluated at the plant's nodes, value and slope, from the jet filters' states of
+      the tip signals plus the reference row (exact: no interpolation).
+    * Marching: the stored field ``Y1`` at the N + 1 march nodes, through a not-a-knot cubic spline (values
+      and slopes at the plant nodes; O(dx^4), far below the march's own O(dx)).
     """
-    from vdcgraph.control.controller import MarchingVDC, SeriesVDC
-
     src = _source(controller)
+    if not hasattr(src, "links"):
+        raise NotImplementedError(f"the audit knows the graph solver's required fields, not {type(src).__name__}")
+    ln = src.links[link]
     mesh = plant.assembly.links[link]
     xn = np.linspace(0.0, mesh.length, mesh.n_elements + 1)
     nz = 2 * xn.size
-    if isinstance(src, SeriesVDC):
+    if src.method == "series":
         from vdcgraph.control.series import series_field_operator
 
-        m = 2 * src.K + 2
+        m = src.J
         Pm = np.zeros((nz, 4 * m))
-        Pm[0::2] = series_field_operator(src.K, src.rho, src.EI, src.length, xn, 0)
-        Pm[1::2] = series_field_operator(src.K, src.rho, src.EI, src.length, xn, 1)
+        Pm[0::2] = series_field_operator(src.K, ln.rho, ln.EI, ln.length, xn, 0)
+        Pm[1::2] = series_field_operator(src.K, ln.rho, ln.EI, ln.length, xn, 1)
         blk = src.blocks["jets"]
 
         def project(k: int, s: Array, ref: Array) -> Array:
-            J = s[blk].reshape(4, m).copy()
+            J = s[blk].reshape(-1, m)[:4].copy()  # the tip signals' jets (then the joints')
             J[0] += ref[:m]
             return Pm @ J.reshape(-1)
 
         return project
-    if isinstance(src, MarchingVDC):
-        from scipy.interpolate import CubicSpline
+    from scipy.interpolate import CubicSpline
 
-        xc = src.field_points()
-        eye = np.eye(xc.size)
-        cs = CubicSpline(xc, eye, axis=0, bc_type="not-a-knot")
-        Pm = np.zeros((nz, xc.size))
-        Pm[0::2] = cs(xn)
-        Pm[1::2] = cs(xn, 1)
-        blk = src.blocks["Y1"]
+    xc = np.linspace(0.0, ln.length, ln.N + 1)
+    cs = CubicSpline(xc, np.eye(xc.size), axis=0, bc_type="not-a-knot")
+    Pm = np.zeros((nz, xc.size))
+    Pm[0::2] = cs(xn)
+    Pm[1::2] = cs(xn, 1)
+    blk = src.blocks[f"{ln.name}.Y1"]
 
-        def project(k: int, s: Array, ref: Array) -> Array:
-            return Pm @ s[blk]
+    def project_march(k: int, s: Array, ref: Array) -> Array:
+        return Pm @ s[blk]
 
-        return project
-    raise NotImplementedError(
-        f"the audit knows the required field of MarchingVDC and SeriesVDC controllers, not {type(src).__name__}")
+    return project_march
 
 
 @dataclass
@@ -280,7 +276,7 @@ def compute_flows(model: Any, plant: Any, controller: Any, data: AuditData) -> F
     L = data.log
     Vr_act = np.column_stack([L["yd_r0"], L["ydp_r0"]])[sl]
     Fr_act = np.column_stack([L["f_Br"], L["m_Br"]])[sl]
-    if type(src).__name__ == "MarchingVDC" or isinstance(src, _marching_type()):
+    if src.method == "marching":
         # (45) is a backward difference: the average velocity over [t_k-1, t_k]. Re-centred on t_k it is the
         # centred difference of the controller's own stored base values (no new information).
         Vr_full = np.column_stack([L["yd_r0"], L["ydp_r0"]])
@@ -308,13 +304,7 @@ def compute_flows(model: Any, plant: Any, controller: Any, data: AuditData) -> F
     W = {"base.T": W_act, "base.T.held": W_act_held, "link.B": W_B_link, "link.T": W_T_link, "tip.B": W_tip,
          "link.interior": W_int, "link.damping": W_damp, "link.truncation": W_trunc,
          "plant.dissipation": plant_diss, "plant.actuator_work": np.sum(dz[:, base] * u[:-1], axis=1)}
-    info = {"n_modes_plant": nm, "n_modes_mesh": nf, "controller": type(src).__name__, "end_effector": src.tip,
+    info = {"n_modes_plant": nm, "n_modes_mesh": nf, "propagation": src.method, "end_effector": src.tip,
             "tip_velocity_error": Vr_tip - vd, "tip_integrals": np.column_stack([L["int_ef"], L["int_em"]])[sl],
             "max_interior_force": float(np.abs(R_int).max()), "max_base_force_field": float(np.abs(FrB_link).max())}
     return Flows(t=data.t[sl], dt=h, nu=nu, nu_truncated=nu_tr, W=W, ports=ports, info=info)
-
-
-def _marching_type() -> type:
-    from vdcgraph.control.controller import MarchingVDC
-
-    return MarchingVDC

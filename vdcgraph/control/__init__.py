@@ -7,12 +7,13 @@ from __future__ import annotations
 
 from typing import Any
 
-from vdcgraph.control.controller import LOG_NAMES, MarchingVDC, SeriesVDC, SingleLinkVDC, build_controller
+from vdcgraph.control.controller import LOG_NAMES, build_controller
 from vdcgraph.control.linear import LinearController, compile_linear
 from vdcgraph.control.open_loop import OpenLoop, build_open_loop
+from vdcgraph.control.solver import GraphVDC
 
-__all__ = ["LinearController", "MarchingVDC", "OpenLoop", "SeriesVDC", "SingleLinkVDC", "build",
-           "build_controller", "build_open_loop", "compile_linear", "log_names"]
+__all__ = ["LOG_NAMES", "GraphVDC", "LinearController", "OpenLoop", "build", "build_controller",
+           "build_open_loop", "compile_linear", "log_names"]
 
 
 def build(model: Any, dT: float | None = None) -> LinearController | OpenLoop:

@@ -36,7 +36,12 @@ from vdcgraph.control.marching import march
 from vdcgraph.control.trajectory import trajectory_jet
 from vdcgraph.subsystems.end_effector import required_tip_wrench
 
-__all__ = ["GraphVDC", "build_graph_solver"]
+__all__ = ["LOG_NAMES", "GraphVDC", "build_graph_solver"]
+
+# The log row's first columns, for every robot: the required base and tip values, the base command and
+# the tip wrench law (49)-(50); then each joint's and each actuated body's (see GraphVDC.log_names).
+LOG_NAMES = ("y_r0", "yp_r0", "yd_r0", "ydp_r0", "f_Br", "m_Br", "yd_rl", "ydp_rl", "f_B", "m_B",
+             "f_Tr", "m_Tr", "int_ef", "int_em")
 
 
 @dataclass
@@ -55,8 +60,10 @@ class _Node:
     length: float = 0.0
     N: int = 0
     o: float = 1.0
+    k_v: float = 0.0  # distributed damping gain of the virtual beam (12) [N s/m^2] (marching)
     meas: tuple[int, ...] = ()
     zeros: Any = None
+    H: Any = None  # cubic through the measured ends at the march nodes (k_v > 0: the measured velocity field)
     T: Any = None  # series jet transfer
     release: Any = None  # free appendage: inverse map from the required base (y, y') jets to (a, b) jets
     # revolute joint
@@ -114,6 +121,8 @@ class GraphVDC:
     base_pole: float | None
     base_order: int
     position_form: bool
+    tip_pole: float | None  # low-pass cascade on the feedback parts of the tip velocities (marching)
+    tip_order: int
     tip: Any  # EndEffectorParams: (47)-(50)
     trajectory: Any
     root_meas: tuple[int, int]  # measured (w, theta) at the base's port, and the root node's orientation
@@ -141,11 +150,17 @@ class GraphVDC:
                                         "integral of the tip angular velocity error (50)"][:n_int])
         b.add("joint_int", len(self.joints), [f"{j.name} q_r integrator" for j in self.joints])
         if self.method == "marching":
+            from vdcgraph.fem.hermite import hermite_basis
+
             for ln in self.links:
                 ln.zeros = np.zeros(ln.N + 1)
+                if ln.k_v > 0.0:
+                    ln.H = hermite_basis(np.linspace(0.0, ln.length, ln.N + 1), ln.length)
                 b.add(f"{ln.name}.Y1", ln.N + 1, [f"{ln.name} stored field y_r(k-1) node {i}" for i in range(ln.N + 1)])
                 b.add(f"{ln.name}.Y2", ln.N + 1, [f"{ln.name} stored field y_r(k-2) node {i}" for i in range(ln.N + 1)])
             b.add("root_prev", 2, ["stored y_r(0)", "stored y_r'(0)"])
+            for q in ("f", "m"):
+                b.add(f"tip_lp_{q}", self.tip_order, [f"tip {q} low-pass filter {i + 1}" for i in range(self.tip_order)])
             for n in self.nodes:
                 if n.kind == "body":
                     b.add(f"{n.name}.prev", 4, [f"{n.name} stored required {q}" for q in
@@ -160,6 +175,7 @@ class GraphVDC:
             names = ["y_r(l) feedback", "y_r'(l)", "y_r''(l)", "y_r'''(l)"] + [f"{j.name} q_r feedback" for j in self.joints]
             b.add("jets", len(names) * self.J, [f"jet filter of {n}: derivative {d}" for n in names for d in range(self.J)])
         self.bodies = [n for n in self.nodes if n.kind == "body" and n.actuated]
+        self._yd: dict[str, NDArray[np.float64]] = {}  # measured velocity fields of the k_v > 0 links, per step
         for name, order in [("base_f", self.base_order), ("base_m", self.base_order)] + [
                 (f"{j.name}.damper", j.order) for j in self.joints] + [
                 (f"{b.name}.{q}", self.base_order) for b in self.bodies for q in ("f", "m")]:
@@ -189,8 +205,7 @@ class GraphVDC:
 
     @property
     def log_names(self) -> tuple[str, ...]:
-        base = ("y_r0", "yp_r0", "yd_r0", "ydp_r0", "f_Br", "m_Br", "yd_rl", "ydp_rl", "f_B", "m_B",
-                "f_Tr", "m_Tr", "int_ef", "int_em")
+        base = LOG_NAMES
         joints = tuple(f"{j.name}.{q}" for j in self.joints for q in ("q_r", "qd_r", "tau_r", "tau"))
         return base + joints + tuple(f"{b.name}.{q}" for b in self.bodies for q in ("f", "m"))
 
@@ -261,9 +276,15 @@ class GraphVDC:
         ti = B["tip_int"].start
         ji = B["joint_int"].start
         if self.method == "marching":
-            s[ti] += dT * vr_l
+            # Tip values of the required field: positions integrate the required velocities (feedback parts
+            # optionally low-passed), so that (45) at the tip returns them.
+            fb_fl = _cascade(s, B["tip_lp_f"], self.tip_pole, fb_f)
+            fb_ml = _cascade(s, B["tip_lp_m"], self.tip_pole, fb_m)
+            s[ti] += dT * (ref[1] + fb_fl)
             if not self._release:
-                s[ti + 1] += dT * wr_l
+                s[ti + 1] += dT * fb_ml
+            # (40): k_v (y_r_t - y_t) needs the measured velocity field: the cubic through the ends' (38).
+            self._yd = {ln.name: ln.H @ vd[list(ln.meas)] for ln in self.links if ln.H is not None}
             for i in range(len(self.joints)):
                 s[ji + i] += dT * qd_r[i]
             tip_loc = np.array([[s[ti]], [s[ti + 1]], [-m_Tr / tip.EI], [f_Tr / tip.EI]])
@@ -434,8 +455,9 @@ class GraphVDC:
         """Local tip values -> local base values (and the new stored field for the marching)."""
         if self.method == "marching":
             B = self.blocks
-            Y, yp, ypp, yppp = march(loc[:, 0], s[B[f"{n.name}.Y1"]], s[B[f"{n.name}.Y2"]], n.zeros,
-                                     n.rho, n.EI, 0.0, n.length, self.dT)  # (40)-(46), node by node
+            Y, yp, ypp, yppp = march(loc[:, 0], s[B[f"{n.name}.Y1"]], s[B[f"{n.name}.Y2"]],
+                                     self._yd.get(n.name, n.zeros), n.rho, n.EI, n.k_v, n.length,
+                                     self.dT)  # (40)-(46), node by node
             return np.array([[Y[0]], [yp], [ypp], [yppp]]), Y
         return (n.T @ loc.reshape(-1)).reshape(4, self.J), None
 
@@ -583,10 +605,8 @@ def build_graph_solver(model: Any, dT: float) -> GraphVDC:
             port = next(c.upstream_port for c in model.cuts if c.downstream == sub.index)
             offset = parent_sub.params.offset(port)
         if sub.type == "flexible_link":
-            if getattr(p, "k_v", 0.0) > 0.0:
-                raise NotImplementedError("the graph solver assumes k_v = 0 (the paper's setting)")
             n = _Node("link", sub.name, parent, offset, rho=float(p.rho), EI=float(p.EI), length=float(p.length),
-                      N=int(p.sections), o=float(getattr(p, "orientation", 1)),
+                      N=int(p.sections), o=float(getattr(p, "orientation", 1)), k_v=float(p.k_v),
                       meas=tuple(index[(sub.index, q)] for q in signals.LINK_SENSORS))
         elif sub.type == "revolute_joint":
             if p.locked:
@@ -632,10 +652,13 @@ def build_graph_solver(model: Any, dT: float) -> GraphVDC:
     tip = ees[0].params
     cfg = model.controller
     pole, order = _damper(cfg.base_damper, dT)
+    lp = cfg.tip_lowpass
     return GraphVDC(
         dT=dT, method=cfg.propagation, K=int(cfg.series_order), cutoff=float(cfg.jet_cutoff), nodes=nodes,
         ee=ee, base_actuation=base.actuation, k_fB=float(base.k_fB or 0.0), k_mB=float(base.k_mB or 0.0),
         base_pole=pole, base_order=order, position_form=cfg.base_force_law == "position",
+        tip_pole=lowpass_pole(float(lp.cutoff), dT) if lp is not None else None,
+        tip_order=int(lp.order) if lp is not None else 0,
         tip=tip,
         trajectory=model.task.trajectory, root_meas=root_meas, root_o=root_o, n_meas=len(sensors),
         input_names=inputs, sensor_names=sensors)

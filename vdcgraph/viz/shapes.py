@@ -5,8 +5,8 @@ A run keeps decimated snapshots of the plant state ``x`` and the controller stat
 
 * the **actual** field y(x) of every flexible link, from the plant's own field operator (exact, the
   same numbers the plant integrates),
-* the **required** field y_r(x) of every link, from the controller (the single-link controllers'
-  ``required_field`` at their nodes; the graph solver's ``required_fields`` for every link),
+* the **required** field y_r(x) of every link, from the controller (the graph solver's
+  ``required_fields``),
 * the global motion (w, theta) of every port (``plant.port_operator``): where the joints are and what
   angle they make, where the rigid bodies are and how they are turned,
 
@@ -380,14 +380,11 @@ def _controller_fields(controller: Any, S: NDArray[np.float64] | None, model: An
     """Required fields by subsystem index: ``{i: (x_local_nodes, y_r (m, n))}``, each link's local frame.
 
     Uses ``controller.required_fields(s, ref) -> {link name: (x_local, y_r)}`` (the graph solver, every
-    link) when the controller has it, else ``controller.required_field(s[, ref])`` for the single
-    flexible link (nodes from ``controller.field_points()`` when it exists, else uniform over the link).
-    ``ref`` is the row of ``controller.reference(t)`` of each frame (the series controllers'
+    link). ``ref`` is the row of ``controller.reference(t)`` of each frame (the series controllers'
     feed-forward). A controller that stores no field (``NotImplementedError``) gets a note instead.
     """
     if controller is None or S is None or S.size == 0:
         return {}
-    links = model.of_type("flexible_link")
     R = None
     if t is not None and hasattr(controller, "reference"):
         R = controller.reference(np.asarray(t, dtype=float))
@@ -407,18 +404,6 @@ def _controller_fields(controller: Any, S: NDArray[np.float64] | None, model: An
                     x = np.linspace(0.0, float(model.subsystems[i].params.length), Y.shape[1])
                 out[i] = (x, Y)
             return out
-        if hasattr(controller, "required_field") and len(links) == 1:
-            fn = controller.required_field
-            if R is not None and _takes_ref(fn):
-                Y = np.array([fn(s, r) for s, r in zip(S, R)], dtype=float)
-            else:
-                Y = np.array([fn(s) for s in S], dtype=float)
-            if hasattr(controller, "field_points"):
-                x = np.asarray(controller.field_points(), dtype=float)
-            else:
-                L = float(getattr(controller, "length", links[0].params.length))
-                x = np.linspace(0.0, L, Y.shape[1])
-            return {links[0].index: (x, Y)}
     except NotImplementedError as exc:
         notes.append(f"no required shape: {exc}")
         return {}
