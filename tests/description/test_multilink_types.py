@@ -31,7 +31,8 @@ def hub(tips: str = "{L: -0.5, R: 0.5}", more: str = "", cons: str = "") -> str:
     return (HEAD + f"  hub: {{type: rigid_body, mass: 50, inertia: 10, tips: {tips}{more}}}\n"
             f"  left: {{type: flexible_link, rho: 2, EI: 1e4, length: 3, orientation: -1}}\n"
             f"  right: {LINK}\n"
-            "connections:\n  - [base.T, hub.B]\n  - [hub.L, left.B]\n  - [hub.R, right.B]\n" + cons)
+            "connections:\n  - [base.T, hub.B]\n  - [hub.L, left.B]\n  - [hub.R, right.B]\n" + cons
+            + "controller: {type: open_loop}\n")  # no end effector: a plant without a VDC task
 
 
 def test_revolute_joint_defaults_and_task_joints():

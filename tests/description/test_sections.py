@@ -60,10 +60,10 @@ def test_trajectory_needs_its_type_and_its_required_keys():
 
 
 def test_vdc_options_and_damper_forms():
-    m = load("controller:\n  propagation: series\n  series_order: 3\n  base_damper: filtered\n"
-             "  tip_lowpass: {cutoff: 2}\n")
+    m = load("controller:\n  propagation: series\n  series_order: 3\n  base_damper: filtered\n")
     assert m.controller.propagation == "series" and m.controller.series_order == 3
     assert m.controller.base_damper == FilteredDamper(order=4, cutoff=10.0)
+    m = load("controller:\n  propagation: marching\n  tip_lowpass: {cutoff: 2}\n")  # (the series has no use for it)
     assert m.controller.tip_lowpass == Lowpass(order=4, cutoff=2.0)
     m = load("controller:\n  base_damper: {type: filtered, order: 2, cutoff: 20}\n")
     assert m.controller.base_damper == FilteredDamper(order=2, cutoff=20.0)

@@ -78,9 +78,11 @@ def test_required_base_port_left_free():
 
 
 def test_a_free_link_tip_is_fine():
-    m = load_robot_text(doc(BASE + link("link"), ["[base.T, link.B]"]), "g.yaml")
+    text = doc(BASE + link("link"), ["[base.T, link.B]"])
+    m = load_robot_text(text + "controller: {type: open_loop}\n", "g.yaml")  # no task: not a VDC robot
     assert m.subsystem("link").tip_cuts == (-1,) and m.subsystem("link").children == ()
     assert m.task.end_effector is None
+    assert any("exactly one end effector" in ln and "open_loop" in ln for ln in lines(text))  # as a VDC robot
 
 
 def test_graph_has_subsystems_and_cuts():

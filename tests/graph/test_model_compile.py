@@ -59,6 +59,7 @@ connections:
   - [a.T, tip_a.B]
 task:
   end_effector: tip_a
+controller: {type: open_loop}  # a structure test: test_hub has no VDC law, and there are two end effectors
 """
 
 

@@ -65,6 +65,7 @@ connections:
   - [body.T, a.B]
   - [a.T, j.B]
   - [j.T, b.B]
+controller: {{type: open_loop}}   # the plant's signals only: no task, and rigid bodies on a pivot or clamp
 """
     m = load_robot_text(text)
     assert input_names(m) == inputs + ("body.f", "body.m")

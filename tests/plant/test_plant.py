@@ -29,11 +29,20 @@ def test_free_free_frequencies_match_textbook(robot_variant, robot):
     assert np.all(np.abs(rel) < 1e-4), rel
 
 
-def test_clamped_free_frequencies_match_textbook(robot_variant):
+def test_clamped_free_frequencies_match_textbook():
+    from vdcgraph.description import load_robot_text
     from vdcgraph.plant import natural_frequencies
 
-    model = robot_variant("paper_system1.yaml", {"actuation: free": "actuation: clamped",
-                                                  "    k_fB: 5.0": "    # k_fB", "    k_mB: 2.5 ": "    # k_mB "})
+    model = load_robot_text("""
+schema_version: 1
+name: clamped_free
+subsystems:
+  base: {type: base, actuation: clamped}
+  link: {type: flexible_link, rho: 0.95, EI: 500, length: 1.5}
+connections: [[base.T, link.B]]
+controller: {type: open_loop}
+plant: {elements: 20}
+""", "clamped.yaml")
     omega, n_rigid = natural_frequencies(model)
     assert n_rigid == 0
     exact = _omega_exact(CLAMPED_FREE, 500.0, 0.95, 1.5)

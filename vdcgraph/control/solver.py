@@ -188,9 +188,7 @@ class GraphVDC:
         self._release = self.base_actuation in ("pivot", "clamped")
         self._released_joint = -1
         if self.base_actuation == "clamped":
-            if not self.joints:
-                raise NotImplementedError("a clamped base needs an actuated joint to move the robot")
-            self._released_joint = 0
+            self._released_joint = 0  # (graph.limits: a clamped base has an actuated joint)
         if self._release:
             self._release_matrix = self._find_release_matrix()
 
@@ -587,9 +585,12 @@ def build_graph_solver(model: Any, dT: float) -> GraphVDC:
     sensors = tuple(signals.sensor_names(model))
     inputs = tuple(signals.input_names(model))
     index = signals.sensor_index(model)
+    from vdcgraph.graph.limits import vdc_limits
+
+    limits = vdc_limits(model)  # the loader reports these with their location; a model built around it:
+    if limits:
+        raise NotImplementedError("; ".join(f"{lim.where}: {lim.message}" for lim in limits))
     ees = model.of_type("end_effector")
-    if len(ees) != 1:
-        raise NotImplementedError("the VDC solver needs exactly one end effector (the task) so far")
     base_sub = model.subsystems[model.root]
     nodes: list[_Node] = []
     at: dict[int, int] = {}  # model index -> node index
@@ -634,20 +635,8 @@ def build_graph_solver(model: Any, dT: float) -> GraphVDC:
     while k >= 0:
         nodes[k].task = True
         k = nodes[k].parent
-    if nodes[nodes[ee].parent].kind != "link":
-        raise NotImplementedError("the end effector must sit at the tip of a flexible link")
-    for n in nodes:
-        if n.kind == "link" and not n.task and (n.children or nodes[n.parent].kind != "body"):
-            raise NotImplementedError("a free appendage must be a single link hanging on a rigid body")
     root = next(n for n in nodes if n.parent == -1)
-    if root.kind == "link":
-        root_meas, root_o = (root.meas[0], root.meas[1]), root.o
-    elif root.kind == "body":
-        root_meas, root_o = (root.meas[0], root.meas[1]), 1.0
-    else:
-        raise NotImplementedError("the base must carry a flexible link or a rigid body")
-    if base_sub.params.actuation != "free" and any(n.kind == "body" for n in nodes):
-        raise NotImplementedError("a pivot or clamped base with rigid bodies is not in the solver yet")
+    root_meas, root_o = (root.meas[0], root.meas[1]), (root.o if root.kind == "link" else 1.0)
     base = base_sub.params
     tip = ees[0].params
     cfg = model.controller

@@ -84,4 +84,11 @@ def _compile(text: str, display: str, *, source_path: str, data: bytes | None, b
         check_tree(desc, graph, ctx)
     ctx.raise_if_errors()
     assert graph is not None
-    return compile_description(desc, graph)
+    model = compile_description(desc, graph)
+    # What the VDC solver cannot do is an error of the file, found here rather than when a run starts.
+    from vdcgraph.graph.limits import vdc_limits
+
+    for limit in vdc_limits(model):
+        ctx.error(desc.locate(limit.where), limit.where, limit.message)
+    ctx.raise_if_errors()
+    return model

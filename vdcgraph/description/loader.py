@@ -78,12 +78,24 @@ class RobotDescription:
     section_nodes: dict[str, YNode | None] = field(default_factory=dict)
     subsystems_location: Location | None = None
     connections_ok: bool = True  # False when a connection or subsystem type was wrong (skip tree checks)
+    tree: YNode | None = None  # the document, for locating what later checks find
 
     def subsystem(self, name: str) -> SubsystemEntry | None:
         for s in self.subsystems:
             if s.name == name:
                 return s
         return None
+
+    def locate(self, path: str) -> YNode | Location:
+        """The deepest node of the document on a dotted path (``subsystems.tip.k_fI``), or the file."""
+        node: YNode | None = self.tree
+        best: YNode | Location = Location(self.file, 1, 1)
+        for part in path.split("."):
+            if not isinstance(node, YMap) or part not in node.items:
+                break
+            node = node.items[part]
+            best = node
+        return best
 
 
 # ------------------------------------------------------------------------------------------ sources
@@ -197,6 +209,7 @@ def read_description(text: str, file: str, *, source_path: str = "", data: bytes
     if tree is None:
         raise ConfigError("the file is empty: a robot file is a mapping with schema_version, name, "
                           "subsystems and connections", Location(file, 1, 1))
+    desc.tree = tree
     if not isinstance(tree, YMap):
         raise ConfigError(f"a robot file must be a mapping of keys (schema_version, name, ...) "
                           f"(got {tree.kind_name})", tree.location)

@@ -219,7 +219,13 @@ class Model:
             new["task"] = resolve_task(task, types, None, ctx,
                                        params={s.name: s.params for s in self.subsystems})
         ctx.raise_if_errors()
-        return dataclasses.replace(self, **new)
+        changed = dataclasses.replace(self, **new)
+        from vdcgraph.graph.limits import vdc_limits
+
+        for limit in vdc_limits(changed):
+            ctx.error(None, limit.where, limit.message)
+        ctx.raise_if_errors()
+        return changed
 
     # ---------------------------------------------------------------------------------- export
 
