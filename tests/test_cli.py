@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import json
+import sys
 import re
 from pathlib import Path
 
@@ -189,3 +190,26 @@ def test_format_reference_mentions_every_key():
     missing = sorted(k for k in keys if f"`{k}`" not in doc and f"{k}:" not in doc and f"{{{k}" not in doc
                      and f", {k}" not in doc and f"type: {k}" not in doc)
     assert missing == []
+
+
+def test_python_dash_m_runs_every_command(tmp_path):
+    """``python -m vdcgraph.cli simulate`` used to fail: the __main__ block ran before simulate registered."""
+    import subprocess
+
+    for argv in (["-m", "vdcgraph.cli"], ["-m", "vdcgraph"]):
+        out = subprocess.run([sys.executable, *argv, "simulate", "paper_system1", "--duration", "0.05", "--out",
+                              str(tmp_path / argv[-1]), "--quiet"], capture_output=True, text=True)
+        assert out.returncode == 0, out.stderr
+        assert (tmp_path / argv[-1] / "summary.json").is_file()
+
+
+def test_divergence_error_is_raised_on_request():
+    import vdcgraph
+    from vdcgraph.errors import DivergenceError
+
+    model = vdcgraph.load_robot("paper_system1").with_overrides(plant={"flexible_modes": "all"})
+    r = vdcgraph.simulate(model, duration=0.5)
+    with pytest.raises(DivergenceError, match="diverged at t = 0.0"):
+        r.raise_if_diverged()
+    ok = vdcgraph.simulate(vdcgraph.load_robot("paper_system1"), duration=0.05)
+    assert ok.raise_if_diverged() is ok

@@ -241,8 +241,6 @@ def _table(rows: list[tuple[str, ...]]) -> list[str]:
     return ["  " + "  ".join(c.ljust(w) for c, w in zip(r, widths)).rstrip() for r in rows]
 
 
-if __name__ == "__main__":  # pragma: no cover
-    sys.exit(main())
 
 
 # --------------------------------------------------------------------------------------------- simulate
@@ -459,3 +457,8 @@ def _audit(args: argparse.Namespace) -> int:
     from vdcgraph.analysis.audit import run_cli
 
     return run_cli(args)
+
+
+# Last, after every command has registered itself above: ``python -m vdcgraph.cli`` sees them all.
+if __name__ == "__main__":  # pragma: no cover
+    sys.exit(main())

@@ -43,6 +43,18 @@ class SimulationResult:
     def diverged(self) -> bool:
         return bool(self.summary.get("diverged", False))
 
+    def raise_if_diverged(self) -> SimulationResult:
+        """Raise :class:`~vdcgraph.errors.DivergenceError` if the run blew up; else return the result.
+
+        ``simulate`` itself keeps what a diverged run computed and sets ``summary["diverged"]``; this is for
+        scripts that want an exception instead: ``r = vdcgraph.simulate(model).raise_if_diverged()``.
+        """
+        if self.diverged:
+            from vdcgraph.errors import DivergenceError
+
+            raise DivergenceError(float(self.summary["diverged_at"]), str(self.summary.get("diverged_reason") or ""))
+        return self
+
     def __getitem__(self, name: str) -> NDArray[np.float64]:
         return self.t if name == "t" else self.series[name]
 
