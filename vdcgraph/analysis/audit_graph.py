@@ -43,7 +43,6 @@ import scipy.linalg
 import scipy.signal
 from numpy.typing import NDArray
 
-from vdcgraph.fem.hermite import element_mass, element_stiffness
 
 __all__ = ["GraphFlows", "GraphRecorder", "compute_graph_flows", "is_graph_controller", "solver_rows"]
 
@@ -368,21 +367,6 @@ def _port_flow(Q: _Quad, view: View, port: Port, V: Array, F: Array) -> tuple[Ar
     return W, p
 
 
-def _link_matrices(sub: Any, mesh: Any, cfg: Any) -> tuple[Array, Array]:
-    pr = sub.params
-    ne = mesh.n_elements
-    he = mesh.length / ne
-    Me, Ke = element_mass(float(pr.rho) * cfg.rho_scale, he), element_stiffness(float(pr.EI) * cfg.EI_scale, he)
-    nl = 2 * ne + 2
-    Ml = np.zeros((nl, nl))
-    Kl = np.zeros((nl, nl))
-    for e in range(ne):
-        s_ = slice(2 * e, 2 * e + 4)
-        Ml[s_, s_] += Me
-        Kl[s_, s_] += Ke
-    return Ml, Kl
-
-
 def _deformation(Z: Array, xn: Array) -> Array:
     """Local Hermite DOFs (last axis: w_0, th_0, w_1, th_1, ...) minus the rigid motion through the base
     node's value and slope. The stiffness annihilates that rigid motion exactly; applying it only to the
@@ -405,7 +389,6 @@ def compute_graph_flows(model: Any, plant: Any, controller: Any, data: GraphData
 
     src = _source(controller)
     asm = plant.assembly
-    cfg = model.plant
     h = data.dt
     n = data.t.size
     if n < 5:
@@ -446,7 +429,7 @@ def compute_graph_flows(model: Any, plant: Any, controller: Any, data: GraphData
     for mesh in asm.links:
         sub = model.subsystems[mesh.subsystem]
         nd = src.nodes[node_of[sub.name]]
-        Ml, Kl = _link_matrices(sub, mesh, cfg)
+        Ml, Kl = mesh.M, mesh.K  # the plant's own link matrices (one assembly, not a copy)
         nl = Ml.shape[0]
         Tphi = mesh.T @ Phi
         xn = np.linspace(0.0, mesh.length, mesh.n_elements + 1)

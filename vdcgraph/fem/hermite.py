@@ -64,6 +64,39 @@ def element_mass(rho: float, h: float) -> NDArray[np.float64]:
     )
 
 
+def link_matrices(rho: float, EI: float, length: float, n_elements: int
+                  ) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+    """Mass and stiffness of a uniform link of ``n_elements`` equal Hermite elements, in its own nodal DOFs
+    ``(w_0, theta_0, ..., w_n, theta_n)``.
+
+    Parameters
+    ----------
+    rho : float
+        Mass per length [kg/m].
+    EI : float
+        Bending stiffness [N m^2].
+    length : float
+        Link length [m].
+    n_elements : int
+        Number of elements.
+
+    Returns
+    -------
+    M, K : ndarray, shape (2 n + 2, 2 n + 2)
+        Consistent mass [kg, kg m, kg m^2] and stiffness [N/m, N, N m] matrices.
+    """
+    h = length / n_elements
+    Me, Ke = element_mass(rho, h), element_stiffness(EI, h)
+    nl = 2 * n_elements + 2
+    M = np.zeros((nl, nl))
+    K = np.zeros((nl, nl))
+    for e in range(n_elements):
+        s = slice(2 * e, 2 * e + 4)
+        M[s, s] += Me
+        K[s, s] += Ke
+    return M, K
+
+
 def hermite_basis(s: NDArray[np.float64] | float, h: float, derivative: int = 0) -> NDArray[np.float64]:
     """Hermite shape functions (or their x-derivatives) at local coordinates ``s`` in [0, h].
 

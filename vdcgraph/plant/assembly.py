@@ -27,7 +27,7 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
-from vdcgraph.fem.hermite import element_mass, element_stiffness
+from vdcgraph.fem.hermite import link_matrices
 from vdcgraph.graph.signals import input_signals, sensor_signals
 
 __all__ = ["Assembly", "LinkMesh", "assemble"]
@@ -53,6 +53,9 @@ class LinkMesh:
         applied) as a function of ``z``.
     orientation : int
         +1 or -1: the link's local x along or against the global x.
+    M, K : ndarray, shape (2 * (n_elements + 1),) * 2
+        The link's own mass and stiffness in its local nodal DOFs (the plant's ``rho_scale``, ``EI_scale``
+        applied): the assembly adds ``T^T M T``, ``T^T K T``; the audit measures the link's energies with them.
     """
 
     subsystem: int
@@ -60,6 +63,8 @@ class LinkMesh:
     n_elements: int
     T: NDArray[np.float64]
     orientation: int = 1
+    M: NDArray[np.float64] = field(default_factory=lambda: np.zeros((0, 0)), repr=False)
+    K: NDArray[np.float64] = field(default_factory=lambda: np.zeros((0, 0)), repr=False)
 
 
 @dataclass(frozen=True)
@@ -217,20 +222,13 @@ def assemble(model: Any) -> Assembly:
     links = []
     for sub_index, length, n_el, rho, EI, o, rows in link_rows:
         T = _dense(rows, n_z)
-        h = length / n_el
-        Me, Ke = element_mass(rho, h), element_stiffness(EI, h)
-        Ml = np.zeros((2 * n_el + 2, 2 * n_el + 2))
-        Kl = np.zeros_like(Ml)
-        for e in range(n_el):
-            s = slice(2 * e, 2 * e + 4)
-            Ml[s, s] += Me
-            Kl[s, s] += Ke
+        Ml, Kl = link_matrices(rho, EI, length, n_el)
         # T is identity on the link's own DOFs and sparse on its base pair: use only the columns it touches.
         cols = np.flatnonzero(np.any(T != 0.0, axis=0))
         Tc = T[:, cols]
         M[np.ix_(cols, cols)] += Tc.T @ Ml @ Tc
         K[np.ix_(cols, cols)] += Tc.T @ Kl @ Tc
-        links.append(LinkMesh(sub_index, length, n_el, T, o))
+        links.append(LinkMesh(sub_index, length, n_el, T, o, Ml, Kl))
     for w_b, th_b, MB in bodies:
         R = _dense([w_b, th_b], n_z)
         M += R.T @ MB @ R
