@@ -126,3 +126,17 @@ def test_graph_end_effector_budget_holds_the_integral_terms():
     b = r.check("budget.tip")
     assert b.verdict == "pass", b.reason
     assert b.details["nu_max_J"] > 0.0
+
+
+def test_marching_graph_robot_audits():
+    """The graph audit takes the marching too (rows re-derived from the state before each step, the stored
+    fields on the plant's nodes): welded_pair with the march on a damped converged plant; its budgets close,
+    its interior cut (a weld) agrees from both sides, and it equals the single link's audit of the same law."""
+    march = {"plant": {"zeta": 0.01}, "controller": {"propagation": "marching", "tip_lowpass": {"order": 4, "cutoff": 5.0}}}
+    r = audit(vdcgraph.load_robot("welded_pair").with_overrides(**march), 6.0, mesh_study=False)
+    for cid in ("budget.half1", "budget.half2", "budget.tip"):
+        assert r.check(cid).verdict == "pass", r.check(cid).reason
+    weld = r.check("cut.half1.T->half2.B")
+    assert weld.verdict == "pass", weld.reason
+    one = audit(vdcgraph.load_robot("system1_robust").with_overrides(**march), 6.0, mesh_study=False)
+    assert r.check("outer.base.T").value == pytest.approx(one.check("outer.base.T").value, abs=0.02)

@@ -59,6 +59,9 @@ TOLERANCES: dict[str, dict[str, float]] = {
     "global": {"pass": 0.02, "warn": 0.25},
     # joint law identity: max_k |(p_B2 - p_T1) - (-k_q e_q (qd_r - qd))| / max_k (|p_B2| + |p_T1|)
     "joint_law": {"pass": 1e-9, "warn": 1e-6},
+    # base law identity: max_k |(F - F_r) - k e| / max_k |F - F_r| (e recomputed from the measurements). A wrong
+    # sign or gain is of order 1; the compiled march amplifies its round-off to about 1e-5 (paper_system1).
+    "base_law": {"pass": 1e-6, "warn": 1e-2},
     # joint dissipation: net energy the joint puts into the nu's / its gross flow  (<= 0 is dissipative)
     "joint": {"pass": 0.02, "warn": 0.25},
 }
@@ -174,8 +177,9 @@ def record(model: Any, duration: float | None = None, *, controller: Any = None,
 
     T = float(model.simulation.duration if duration is None else duration)
     P, C = _prepare(model, controller, plant)
-    # One flexible link on a free base (the seed paper's robot) keeps its dedicated audit (it also audits
-    # the marching); every other robot goes through the graph audit.
+    # One flexible link on a free base (the seed paper's robot) keeps its dedicated audit for now: the graph
+    # audit compares the end effector's unfiltered (49)-(50) with the jet-filtered tip wrench the series
+    # field takes and fails System II's tip cut at 12 % where the dedicated audit warns (issue 16 to settle).
     graph = not (len(P.assembly.links) == 1 and len(model.subsystems) == 3
                  and P.assembly.input_names == ("f_B", "m_B")) and is_graph_controller(C)
     try:
@@ -515,7 +519,7 @@ def _outer_check(cid: str, item: str, what: str, c: np.ndarray, held: np.ndarray
             details["law_identity_error"] = law_error
             reason += (f" The command is F_r + k e (e: the law's filtered velocity errors, recomputed from the "
                        f"measurements) to {law_error:.3g} relative.")
-        broken = law_error is not None and _verdict(law_error, TOLERANCES["joint_law"]) == "fail"
+        broken = law_error is not None and _verdict(law_error, TOLERANCES["base_law"]) == "fail"
         if broken:
             v = "fail"
             reason += f" The {what} does not apply its law: a wrong sign or gain of its damper."

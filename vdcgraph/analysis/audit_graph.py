@@ -72,9 +72,6 @@ def is_graph_controller(controller: Any) -> bool:
 def solver_rows(src: Any, s: Array, ref: Array) -> tuple[Array, list[Any], dict[str, Array], list[Array]]:
     """The solver's required rows after a step, re-derived from its state ``s`` and the reference row:
     ``(root rows, per-node base-port rows, per-link local tip jets, per-joint q_r jets)`` (series)."""
-    if src.method != "series":
-        raise NotImplementedError("the multi-link audit needs propagation: series so far (the marching graph "
-                                  "solver keeps no velocity jets at the cuts)")
     return src.required_rows(s, ref)
 
 
@@ -88,15 +85,36 @@ class GraphData:
     tips: dict[str, Array]  # link -> (n, 4, J)
     qr: Array  # (n, n_joints, J)
     log: dict[str, Array] = field(default_factory=dict)
+    fields: dict[str, Array] = field(default_factory=dict)  # marching: link -> (n, n_dof) z_r on the plant's nodes
+
+
+def _march_projector(ln: Any, mesh: Any) -> Array:
+    """Stored march field (N + 1 node values) -> the plant's local Hermite DOFs (value, slope per node), by
+    a not-a-knot cubic spline: O(dx^4), far below the march's own O(dx)."""
+    from scipy.interpolate import CubicSpline
+
+    xc = np.linspace(0.0, ln.length, ln.N + 1)
+    xn = np.linspace(0.0, mesh.length, mesh.n_elements + 1)
+    cs = CubicSpline(xc, np.eye(xc.size), axis=0, bc_type="not-a-knot")
+    P = np.zeros((2 * xn.size, xc.size))
+    P[0::2] = cs(xn)
+    P[1::2] = cs(xn, 1)
+    return P
 
 
 class GraphRecorder:
-    """``simulate`` observer keeping the plant state, the command and the solver's required rows."""
+    """``simulate`` observer keeping the plant state, the command and the solver's required rows.
+
+    Series: the rows are re-derived from the state after each step (jets: exact derivatives). Marching: the
+    readable step is re-run from the state before it (its rows depend on the stored fields), and every
+    link's stored field is kept, projected onto the plant's nodes; derivatives are taken in time later.
+    """
 
     def __init__(self, model: Any, plant: Any, controller: Any, duration: float) -> None:
         self.src = _source(controller)
-        if self.src.method != "series":
-            raise NotImplementedError("the multi-link audit needs propagation: series so far")
+        self.controller = controller
+        self.plant = plant
+        self.march = self.src.method == "marching"
         dt = float(model.simulation.dt)
         n = int(np.floor(duration / dt + 1e-9)) + 1
         self._ref = controller.reference(np.arange(n) * dt)
@@ -106,13 +124,29 @@ class GraphRecorder:
         self._reps = np.full((n, len(self.src.nodes), 4, J), np.nan)
         self._tips = {ln.name: np.zeros((n, 4, J)) for ln in self.src.links}
         self._qr = np.zeros((n, len(self.src.joints), J))
+        self._fields: dict[str, Array] = {}
+        self._proj: dict[str, tuple[slice, Array]] = {}
+        if self.march:
+            mesh_of = {m.subsystem: m for m in plant.assembly.links}
+            for ln in self.src.links:
+                mesh = mesh_of[model.index(ln.name)]
+                self._proj[ln.name] = (self.src.blocks[f"{ln.name}.Y1"], _march_projector(ln, mesh))
+                self._fields[ln.name] = np.zeros((n, 2 * (mesh.n_elements + 1)))
+        self._s_prev: Array | None = None
         self._n = 0
         self.dt = dt
 
     def __call__(self, k: int, x: Array, s: Array, y: Array, u: Array) -> None:
         self._x[k] = x
         self._u[k] = u
-        _, reps, tips, qr = solver_rows(self.src, s, self._ref[k])
+        if self.march:
+            before = self._s_prev if self._s_prev is not None else self.controller.initial_state(self.plant.measure(x))
+            _, reps, tips, qr, _ = self.src.required_rows_of_step(before, y, self._ref[k])
+            self._s_prev = s.copy()
+            for name, (blk, P) in self._proj.items():
+                self._fields[name][k] = P @ s[blk]
+        else:
+            _, reps, tips, qr = solver_rows(self.src, s, self._ref[k])
         for i, r in enumerate(reps):
             if r is not None:
                 self._reps[k, i] = r
@@ -126,7 +160,8 @@ class GraphRecorder:
         n = min(self._n, result.t.size)
         return GraphData(dt=self.dt, t=result.t[:n].copy(), x=self._x[:n], u=self._u[:n], reps=self._reps[:n],
                          tips={k: v[:n] for k, v in self._tips.items()}, qr=self._qr[:n],
-                         log={k: np.asarray(v[:n]) for k, v in result.series.items()})
+                         log={k: np.asarray(v[:n]) for k, v in result.series.items()},
+                         fields={k: v[:n] for k, v in self._fields.items()})
 
 
 # ----------------------------------------------------------------------------------------- interval integrals
@@ -406,6 +441,12 @@ def compute_graph_flows(model: Any, plant: Any, controller: Any, data: GraphData
     by_name = {s_.name: s_ for s_ in model.subsystems}
     node_of = {nd.name: k for k, nd in enumerate(src.nodes)}
     reps = data.reps
+    march = src.method == "marching"
+    if march:
+        # The march keeps values only (J = 1): the velocity and acceleration of every required row are
+        # its centred differences in time (the law's own (45)-(46) are backward ones: an O(dT) shift).
+        d1 = np.gradient(reps[..., 0], h, axis=0)
+        reps = np.stack([reps[..., 0], d1, np.gradient(d1, h, axis=0)], axis=-1)
 
     def cd(A: Array) -> Array:  # centred difference on the used samples
         return (A[2:] - A[:-2]) / (2.0 * h)
@@ -422,7 +463,7 @@ def compute_graph_flows(model: Any, plant: Any, controller: Any, data: GraphData
     views: dict[str, View] = {}  # "sub.port" -> that subsystem's view
     phys: dict[str, Port] = {}  # "sub.B" -> actual base wrench from the physics of what lies downstream
     own: dict[str, dict[str, Any]] = {}  # per link / body: its budget pieces
-    info: dict[str, Any] = {"n_modes_plant": nm, "n_modes_mesh": int(asm.M.shape[0]), "controller": type(src).__name__,
+    info: dict[str, Any] = {"n_modes_plant": nm, "n_modes_mesh": int(asm.M.shape[0]), "propagation": src.method,
                             "series_order": src.K}
 
     # ---- flexible links: the required field on the plant's nodes, one Hermite discretization
@@ -433,14 +474,18 @@ def compute_graph_flows(model: Any, plant: Any, controller: Any, data: GraphData
         nl = Ml.shape[0]
         Tphi = mesh.T @ Phi
         xn = np.linspace(0.0, mesh.length, mesh.n_elements + 1)
-        P0 = np.zeros((nl, 4 * J))
-        P1 = np.zeros((nl, 4 * J))
-        for space in (0, 1):
-            P0[space::2] = series_field_operator(src.K, nd.rho, nd.EI, nd.length, xn, space, 0)
-            P1[space::2] = series_field_operator(src.K, nd.rho, nd.EI, nd.length, xn, space, 1)
-        tips = data.tips[sub.name].reshape(n, -1)
-        zdr_all = tips @ P1.T
-        zr, zdr = (tips @ P0.T)[sl], zdr_all[sl]
+        if march:  # the stored field on the plant's nodes, its rate by centred differences
+            zr_all = data.fields[sub.name]
+            zdr_all = np.gradient(zr_all, h, axis=0)
+        else:  # the series from the tip jets: value and exact rate
+            P0 = np.zeros((nl, 4 * J))
+            P1 = np.zeros((nl, 4 * J))
+            for space in (0, 1):
+                P0[space::2] = series_field_operator(src.K, nd.rho, nd.EI, nd.length, xn, space, 0)
+                P1[space::2] = series_field_operator(src.K, nd.rho, nd.EI, nd.length, xn, space, 1)
+            tips = data.tips[sub.name].reshape(n, -1)
+            zr_all, zdr_all = tips @ P0.T, tips @ P1.T
+        zr, zdr = zr_all[sl], zdr_all[sl]
         zr_d = _deformation(zr, xn)  # what the stiffness sees
         Tphi_d = _deformation(Tphi.T, xn).T
         # The plant's rigid modes carry no elastic force (omega = 0 is what it integrates); their computed
@@ -544,7 +589,10 @@ def compute_graph_flows(model: Any, plant: Any, controller: Any, data: GraphData
     base_sub = model.subsystems[model.root]
     root_cut = next(cut for cut in model.cuts if cut.upstream == base_sub.index)
     bname = f"{base_sub.name}.{root_cut.upstream_port}"
-    Vr_act = np.column_stack([L["yd_r0"], L["ydp_r0"]])[sl]
+    Vr_full = np.column_stack([L["yd_r0"], L["ydp_r0"]])
+    # (45) is a backward difference, the mean velocity over [t_k-1, t_k]: re-centred on t_k it is the
+    # centred difference of the controller's own stored base values (no new information).
+    Vr_act = 0.5 * (Vr_full[1:-1] + Vr_full[2:]) if march else Vr_full[sl]
     Fr_act = np.column_stack([L["f_Br"], L["m_Br"]])[sl]
     views[bname] = View(Vr_act, Fr_act)
     ee = model.of_type("end_effector")[0]

@@ -316,6 +316,7 @@ class GraphVDC:
                 else:
                     qd_r[r] = q_reps[r][1]
         root, reps, fields = self._propagate(s, tip_loc, q_reps)
+        self._last_rows = (root, reps, q_reps)  # for required_rows_of_step (the audit of a march)
         # Required base velocities: (45) on the stored base values (marching) or the jets (series).
         if self.method == "marching":
             rp = B["root_prev"].start
@@ -414,6 +415,21 @@ class GraphVDC:
             self._apply_release(tip_loc, q_reps, s)
         root, reps, _ = self._propagate(s, tip_loc, q_reps)
         return root, reps, {k: v.copy() for k, v in self._last_tips.items()}, q_reps
+
+    def required_rows_of_step(self, s_before: NDArray[np.float64], meas: NDArray[np.float64],
+                              ref: NDArray[np.float64]) -> tuple[NDArray[np.float64], list[Any],
+                                                                 dict[str, NDArray[np.float64]],
+                                                                 list[NDArray[np.float64]], NDArray[np.float64]]:
+        """The required port rows of one step, for either propagation: the readable step is run on a copy
+        of the state *before* it (the march's rows depend on the stored fields it then shifts away).
+
+        Returns what :meth:`required_rows` returns (values only, J = 1, for the marching) and the state
+        after the step.
+        """
+        s = s_before.copy()
+        self.step(s, meas, ref, np.zeros(len(self.input_names)))
+        root, reps, q_reps = self._last_rows
+        return root, reps, {k: v.copy() for k, v in self._last_tips.items()}, q_reps, s
 
     def _propagate(self, s: NDArray[np.float64], tip_loc: NDArray[np.float64], q_reps: list[NDArray[np.float64]]
                    ) -> tuple[NDArray[np.float64], list[Any], list[NDArray[np.float64]]]:
