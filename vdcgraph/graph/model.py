@@ -227,6 +227,48 @@ class Model:
         ctx.raise_if_errors()
         return changed
 
+    def with_params(self, **subsystems: Mapping[str, Any]) -> Model:
+        """A copy with some subsystems' parameters changed and re-validated.
+
+        Each keyword is a subsystem name and a mapping merged into its parameters
+        (``link={"EI": 250.0}``), checked by the subsystem type's spec as if it had been written in the
+        file. Parameters that change the ports (a rigid body's ``tips``) cannot be changed this way: the
+        tree would change.
+
+        Raises
+        ------
+        ConfigError
+            For an unknown subsystem or parameter, or any invalid value (located at ``<override>``).
+        """
+        from vdcgraph.description.schema import did_you_mean
+
+        ctx = Context("<override>")
+        specs = list(self.subsystems)
+        for name, change in subsystems.items():
+            if name not in self._by_name:
+                ctx.error(None, name, f"is not a subsystem{did_you_mean(name, self._by_name)} "
+                                      f"(subsystems: {', '.join(self._by_name)})")
+                continue
+            s = specs[self._by_name[name]]
+            spec = s.type_info.spec
+            # Only the declared fields go back through the spec (a params dataclass may hold fixed extras).
+            data = {k: v for k, v in _merge(dataclasses.asdict(s.params), change).items()
+                    if k in spec.fields or k not in dataclasses.asdict(s.params)}
+            params = spec.convert(from_python(data), f"subsystems.{name}", ctx)
+            if params is INVALID:
+                continue
+            if tuple(p.name for p in s.type_info.tips(params)) != s.tip_ports:
+                ctx.error(None, f"subsystems.{name}", "cannot change its ports in an override "
+                                                       "(the tree would change)")
+                continue
+            specs[s.index] = dataclasses.replace(s, params=params)
+        ctx.raise_if_errors()
+        # The task may refer to a parameter (a trajectory for a joint that is now locked).
+        resolve_task(self.task, {s.name: s.type_info for s in specs}, None, ctx,
+                     params={s.name: s.params for s in specs})
+        ctx.raise_if_errors()
+        return dataclasses.replace(self, subsystems=tuple(specs))
+
     # ---------------------------------------------------------------------------------- export
 
     def to_dict(self) -> dict[str, Any]:

@@ -1,0 +1,290 @@
+"""Running a sweep: on a Dask cluster (local by default), writing rows as they arrive, resumable.
+
+One Dask task per point: a point of a flexible robot costs tens of milliseconds to seconds, so the
+scheduler's overhead (about a millisecond a task) is small, and a worker that dies loses one point, which
+Dask runs again elsewhere (``distributed.scheduler.allowed-failures`` times, then the point is a row with
+the error). Rows are kept by point number, so a point finishing twice is stored once.
+
+On disk (``out``)::
+
+    sweep.json          what was swept (name, fingerprint, number of points, parameters, robots)
+    points/part-*.parquet   the rows, written in batches as they arrive (a Parquet dataset)
+    results.parquet     the whole table sorted by point, once every point is done
+
+``resume=True`` reads ``points/`` and computes only the points not there. An interrupt (Ctrl-C) writes the
+rows received so far before it propagates.
+"""
+
+from __future__ import annotations
+
+import json
+import logging
+import os
+import time
+import uuid
+from collections.abc import Callable, Iterator, Mapping
+from pathlib import Path
+from typing import Any
+
+from vdcgraph.errors import ConfigError
+from vdcgraph.sweeps.point import Job, output_columns, run_point
+from vdcgraph.sweeps.spec import Point, SweepSpec, load_sweep, load_sweep_text
+
+__all__ = ["Progress", "read_results", "sweep"]
+
+Progress = Callable[[int, int, int], None]
+"""``progress(done, failed, total)``: points in the table so far (from disk too), how many have an error."""
+
+# A batch of rows is written when it is this many rows or this old: at most this much is recomputed after
+# the driver itself is killed (an interrupt writes everything received).
+_FLUSH_ROWS = 256
+_FLUSH_SECONDS = 2.0
+
+
+def sweep(spec: str | os.PathLike[str] | Mapping[str, Any] | SweepSpec, client: Any = None, *,
+          workers: int | None = None, scheduler: str | None = None, out: str | os.PathLike[str] | None = None,
+          resume: bool = False, progress: Progress | None = None) -> Any:
+    """Run a sweep and return its table, one row per point, sorted by point.
+
+    Parameters
+    ----------
+    spec : path, mapping or SweepSpec
+        A sweep file (or the name of a bundled one), its content as plain data, or a loaded spec.
+    client : distributed.Client, optional
+        Run on this client's cluster. Without one, a ``LocalCluster`` is started (and closed) with
+        ``workers`` single-threaded worker processes, or the cluster at ``scheduler`` is used.
+    workers : int, optional
+        Worker processes of the local cluster (default: one per core). ``0`` computes in this process,
+        without Dask (for debugging, and a baseline).
+    scheduler : str, optional
+        Address of a running Dask scheduler (``tcp://host:8786``).
+    out : path, optional
+        Directory for ``sweep.json``, ``points/`` and ``results.parquet`` (nothing is written without).
+    resume : bool
+        Keep the points already in ``out`` and compute only the others.
+    progress : callable, optional
+        ``progress(done, failed, total)`` after every point.
+
+    Returns
+    -------
+    pyarrow.Table
+        Columns: ``point``, ``robot``, ``sample`` and ``seed`` (Monte Carlo), one per varied parameter (its
+        dotted path), the outputs of what was computed (``verdict``, ``spectral_radius``,
+        ``growth_rate`` [1/s] = ln(rho)/dT, ... ), ``wall_time`` [s] and ``error`` (null for a point that
+        went through). ``table.to_pandas()`` gives a DataFrame where pandas is installed.
+
+    Raises
+    ------
+    ConfigError
+        For a wrong sweep file (located), or an ``out`` holding another sweep's points on ``resume``.
+    """
+    if isinstance(spec, SweepSpec):
+        sw = spec
+    elif isinstance(spec, Mapping):
+        sw = load_sweep_text(spec, "<sweep>")
+    else:
+        sw = load_sweep(spec)
+    points = sw.points()
+    store = _Store(Path(out), sw, resume) if out is not None else None
+    rows: dict[int, dict[str, Any]] = dict(store.rows) if store else {}
+    todo = [p for p in points if p.index not in rows]
+    robots = {r.label: r for r in sw.robots}
+    jobs = [Job(p.index, robots[p.robot].text, robots[p.robot].path, sw.overrides(p), sw.compute) for p in todo]
+    by_index = {p.index: p for p in points}
+    failed = sum(1 for r in rows.values() if r.get("error"))
+    try:
+        for result in _execute(jobs, client, workers, scheduler):
+            idx = result["point"]
+            if idx in rows:  # a point Dask ran twice (its first worker died after finishing): keep one
+                continue
+            row = {**_point_columns(sw, by_index[idx]), **result}
+            rows[idx] = row
+            failed += bool(row.get("error"))
+            if store:
+                store.add(row)
+            if progress is not None:
+                progress(len(rows), failed, len(points))
+    finally:
+        if store:
+            store.flush()
+    table = to_table(sw, [rows[i] for i in sorted(rows)])
+    if store and len(rows) == len(points):
+        store.finish(table)
+    return table
+
+
+def _point_columns(sw: SweepSpec, p: Point) -> dict[str, Any]:
+    out: dict[str, Any] = {"point": p.index, "robot": p.robot}
+    if sw.count:
+        out["sample"] = p.sample
+        out["seed"] = p.seed
+    out.update(p.params)
+    return out
+
+
+def columns(sw: SweepSpec, rows: list[dict[str, Any]]) -> list[str]:
+    """Table column order: point, robot, (sample, seed), parameters, outputs, extra outputs, wall_time, error."""
+    head = ["point", "robot"] + (["sample", "seed"] if sw.count else []) + list(sw.parameters)
+    fixed = output_columns(sw.compute)
+    extra = sorted({k for r in rows for k in r} - set(head) - set(fixed) - {"wall_time", "error"})
+    return head + fixed + extra + ["wall_time", "error"]
+
+
+def to_table(sw: SweepSpec, rows: list[dict[str, Any]]) -> Any:
+    """The rows as a ``pyarrow.Table`` in :func:`columns` order (missing values are null)."""
+    import pyarrow as pa
+
+    cols = columns(sw, rows)
+    data = {}
+    for c in cols:
+        values = [r.get(c) for r in rows]
+        kinds = {type(v) for v in values if v is not None}
+        if kinds & {str} and kinds - {str}:  # a grid of mixed words and numbers ("all", 3): text
+            values = [None if v is None else str(v) for v in values]
+        elif kinds == {int, float} or kinds == {bool, float}:
+            values = [None if v is None else float(v) for v in values]
+        data[c] = pa.array(values, type=pa.string() if not kinds else None)
+    return pa.table(data)
+
+
+def read_results(out: str | os.PathLike[str]) -> Any:
+    """The rows stored in a sweep's ``out`` directory so far (sorted by point), as a ``pyarrow.Table``."""
+    out = Path(out)
+    meta = json.loads((out / "sweep.json").read_text())
+    rows = _read_parts(out / "points")
+    import pyarrow as pa
+
+    table = pa.Table.from_pylist([rows[i] for i in sorted(rows)])
+    order = [c for c in meta.get("columns", []) if c in table.column_names]
+    return table.select(order + [c for c in table.column_names if c not in order])
+
+
+# -------------------------------------------------------------------------------------- execution
+
+
+def _execute(jobs: list[Job], client: Any, workers: int | None, scheduler: str | None) -> Iterator[dict[str, Any]]:
+    if not jobs:
+        return
+    if client is None and scheduler is None and workers == 0:
+        for job in jobs:
+            yield run_point(job)
+        return
+    from distributed import Client, as_completed
+    from distributed.client import FutureCancelledError
+
+    own: list[Any] = []
+    try:
+        if client is None:
+            if scheduler is not None:
+                client = Client(scheduler)
+            else:
+                from distributed import LocalCluster
+
+                # One single-threaded process per core: the eigen-solvers hold the GIL between BLAS calls,
+                # and Dask's nanny already sets OMP/MKL/OPENBLAS_NUM_THREADS=1 in the workers it spawns.
+                cluster = LocalCluster(n_workers=workers or os.cpu_count() or 1, threads_per_worker=1,
+                                       processes=True, dashboard_address=None, silence_logs=logging.ERROR)
+                own.append(cluster)
+                client = Client(cluster)
+            own.insert(0, client)
+        token = uuid.uuid4().hex[:8]  # keys unique per run, so a second run on one client recomputes
+        futures = {client.submit(run_point, job, key=f"vdcgraph-point-{job.index}-{token}", pure=False): job
+                   for job in jobs}
+        pending = set(futures)
+        try:
+            for fut in as_completed(futures):
+                pending.discard(fut)
+                job = futures[fut]
+                try:
+                    row = fut.result()
+                except FutureCancelledError:
+                    continue
+                except Exception as exc:  # KilledWorker: the point took its worker down every time
+                    row = {"point": job.index, "error": f"{type(exc).__name__}: {exc}", "wall_time": None}
+                fut.release()
+                yield row
+        finally:
+            if pending:
+                client.cancel(list(pending))
+    finally:
+        for obj in own:
+            try:
+                obj.close()
+            except Exception:  # closing after an interrupt may find workers already gone
+                pass
+
+
+# -------------------------------------------------------------------------------------- storage
+
+
+def _read_parts(folder: Path) -> dict[int, dict[str, Any]]:
+    import pyarrow.parquet as pq
+
+    rows: dict[int, dict[str, Any]] = {}
+    for part in sorted(folder.glob("part-*.parquet")):
+        for r in pq.read_table(part).to_pylist():
+            rows.setdefault(int(r["point"]), r)
+    return rows
+
+
+class _Store:
+    """``sweep.json`` and ``points/part-NNNNNN.parquet``, each written under a temporary name then renamed."""
+
+    def __init__(self, out: Path, sw: SweepSpec, resume: bool) -> None:
+        self.out, self.sw = out, sw
+        self.parts = out / "points"
+        meta_path = out / "sweep.json"
+        self.rows: dict[int, dict[str, Any]] = {}
+        if resume and meta_path.is_file():
+            old = json.loads(meta_path.read_text())
+            if old.get("fingerprint") != sw.fingerprint:
+                raise ConfigError(f"{out}: holds the points of another sweep ('{old.get('name')}', or the sweep "
+                                  "file, a robot file or what is computed has changed since); use another --out, "
+                                  "or run without --resume to start over")
+            self.rows = _read_parts(self.parts)
+        elif not resume:
+            for stale in [*self.parts.glob("part-*.parquet"), out / "results.parquet"]:
+                stale.unlink(missing_ok=True)  # a fresh run: the old rows would be mixed with the new
+        self.parts.mkdir(parents=True, exist_ok=True)
+        numbers = [int(p.stem.split("-")[1]) for p in self.parts.glob("part-*.parquet")]
+        self.next = max(numbers, default=-1) + 1
+        self.buffer: list[dict[str, Any]] = []
+        self.last = time.monotonic()
+        meta = {"name": sw.name, "description": sw.description, "file": sw.file, "fingerprint": sw.fingerprint,
+                "points": sw.n_points, "parameters": list(sw.parameters),
+                "robots": {r.label: r.path for r in sw.robots}, "compute": sw.compute,
+                "samples": {"count": sw.count, "seed": sw.seed} if sw.count else None,
+                "columns": columns(sw, [])}
+        _atomic_write(meta_path, (json.dumps(meta, indent=2) + "\n").encode())
+
+    def add(self, row: dict[str, Any]) -> None:
+        self.buffer.append(row)
+        if len(self.buffer) >= _FLUSH_ROWS or time.monotonic() - self.last > _FLUSH_SECONDS:
+            self.flush()
+
+    def flush(self) -> None:
+        self.last = time.monotonic()
+        if not self.buffer:
+            return
+        import pyarrow.parquet as pq
+
+        table = to_table(self.sw, self.buffer)
+        tmp = self.parts / f".part-{self.next:06d}.parquet.tmp"
+        pq.write_table(table, tmp)
+        tmp.replace(self.parts / f"part-{self.next:06d}.parquet")
+        self.next += 1
+        self.buffer = []
+
+    def finish(self, table: Any) -> None:
+        import pyarrow.parquet as pq
+
+        tmp = self.out / ".results.parquet.tmp"
+        pq.write_table(table, tmp)
+        tmp.replace(self.out / "results.parquet")
+
+
+def _atomic_write(path: Path, data: bytes) -> None:
+    path.parent.mkdir(parents=True, exist_ok=True)
+    tmp = path.with_name(f".{path.name}.tmp")
+    tmp.write_bytes(data)
+    tmp.replace(path)
