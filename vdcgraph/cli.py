@@ -459,6 +459,112 @@ def _audit(args: argparse.Namespace) -> int:
     return run_cli(args)
 
 
+# ------------------------------------------------------------------------------------------------ sweep
+
+def _sweep_args(p: argparse.ArgumentParser) -> None:
+    p.add_argument("file", metavar="FILE", help="a sweep YAML file, or the name of a bundled sweep "
+                                                "(system1_stiffness, system2_montecarlo, system1_map)")
+    p.add_argument("--workers", type=int, metavar="N",
+                   help="worker processes of the local Dask cluster (default: one per core; 0: no Dask, "
+                        "compute in this process)")
+    p.add_argument("--scheduler", metavar="ADDRESS",
+                   help="run on an existing Dask cluster (tcp://host:8786) instead of a local one")
+    p.add_argument("--out", metavar="DIR", help="output folder (default: runs/<sweep name>)")
+    p.add_argument("--resume", action="store_true", help="keep the points already in DIR, compute the others")
+    p.add_argument("--no-report", action="store_true", help="do not write report.html and the pictures")
+    p.add_argument("--quiet", action="store_true", help="print nothing but errors")
+
+
+class _SweepProgress:
+    """``progress(done, failed, total)``: a bar with points done, failed and the time left."""
+
+    def __init__(self, stream: Any) -> None:
+        import time
+
+        self.stream = stream
+        self.t0 = time.monotonic()
+        self.first: int | None = None
+        self.open = False
+
+    def __call__(self, done: int, failed: int, total: int) -> None:
+        import time
+
+        if self.first is None:
+            self.first = done - 1  # points already on disk (resume) do not count for the rate
+        elapsed = time.monotonic() - self.t0
+        rate = (done - self.first) / elapsed if elapsed > 0 else 0.0
+        eta = (total - done) / rate if rate > 0 else float("inf")
+        frac = done / max(total, 1)
+        text = (f"\r  [{'#' * int(30 * frac):<30s}] {done}/{total} done, {failed} failed, "
+                f"ETA {eta:6.0f} s " if eta < float("inf") else "")
+        self.stream.write(text)
+        self.stream.flush()
+        self.open = True
+
+    def close(self) -> None:
+        if self.open:
+            self.stream.write("\n")
+            self.stream.flush()
+            self.open = False
+
+
+@command(
+    "sweep",
+    help="stability maps and Monte Carlo robustness over parameters, on a local or remote Dask cluster",
+    description="Run every point of a sweep file (robots, parameters by dotted path on grids and/or random\n"
+                "samples; stability, simulate, audit per point) on Dask workers. Rows are written to\n"
+                "DIR/points/ (a Parquet dataset) as they arrive; DIR/results.parquet holds the whole table\n"
+                "sorted by point, DIR/report.html the pictures. A failing point is a row with its error.\n"
+                "Ctrl-C keeps the finished points: run again with --resume to compute only the others.\n"
+                "The format is described in docs/sweeps.md.\n"
+                "Exit status: 0 done, 1 some points failed, 2 bad input, 130 interrupted.",
+    configure=_sweep_args,
+)
+def _sweep(args: argparse.Namespace) -> int:
+    import time
+    from pathlib import Path
+
+    from vdcgraph.sweeps import load_sweep, sweep
+    from vdcgraph.sweeps.summary import summary_lines
+
+    if args.workers is not None and args.workers < 0:
+        raise ConfigError(f"--workers must be >= 0 (got {args.workers})")
+    if args.workers is not None and args.scheduler:
+        raise ConfigError("--workers and --scheduler exclude each other (the cluster at ADDRESS has its workers)")
+    spec = load_sweep(args.file)
+    out = Path(args.out) if args.out else Path("runs") / spec.name
+    progress = _SweepProgress(sys.stderr) if sys.stderr.isatty() and not args.quiet else None
+    t0 = time.perf_counter()
+    try:
+        table = sweep(spec, workers=args.workers, scheduler=args.scheduler, out=out, resume=args.resume,
+                      progress=progress)
+    except KeyboardInterrupt:
+        if progress is not None:
+            progress.close()
+        from vdcgraph.sweeps import read_results
+
+        done = read_results(out).num_rows if (out / "sweep.json").is_file() else 0
+        print(f"interrupted: {done} of {spec.n_points} points are in {out}/; run again with --resume "
+              "to compute the others", file=sys.stderr)
+        return 130
+    except (OSError, TimeoutError) as exc:  # a scheduler that cannot be reached
+        raise RuntimeError(f"cannot run on the Dask cluster {args.scheduler or '(local)'}: {exc}") from None
+    finally:
+        if progress is not None:
+            progress.close()
+    wall = time.perf_counter() - t0
+    failed = sum(1 for e in table.column("error").to_pylist() if e)
+    if not args.no_report:
+        from vdcgraph.sweeps import write_report
+
+        write_report(table, spec, out)
+    if not args.quiet:
+        print(f"{spec.name}: {table.num_rows} points, {failed} failed, in {wall:.1f} s -> {out}/")
+        for line in summary_lines(table, spec):
+            print(line)
+    return 1 if failed else EXIT_OK
+
+
 # Last, after every command has registered itself above: ``python -m vdcgraph.cli`` sees them all.
 if __name__ == "__main__":  # pragma: no cover
     sys.exit(main())

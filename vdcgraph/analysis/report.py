@@ -13,9 +13,24 @@ from typing import Any
 
 import numpy as np
 
-__all__ = ["write_report"]
+__all__ = ["STYLE", "png_bytes", "write_report"]
 
 _BADGE = {"pass": "#2e7d32", "warn": "#ef6c00", "fail": "#c62828"}
+
+STYLE = ("body{font-family:sans-serif;max-width:1100px;margin:1em auto}table{border-collapse:collapse}"
+         "td,th{border:1px solid #ccc;padding:3px 6px;font-size:13px;vertical-align:top}")
+"""The CSS of the self-contained HTML reports (the audit's, the sweeps')."""
+
+
+def png_bytes(fig: Any, dpi: int = 90) -> bytes:
+    """A matplotlib figure as PNG bytes (laid out tightly); the figure is closed."""
+    import matplotlib.pyplot as plt
+
+    buf = io.BytesIO()
+    fig.tight_layout()
+    fig.savefig(buf, format="png", dpi=dpi)
+    plt.close(fig)
+    return buf.getvalue()
 
 
 def _figures(report: Any) -> list[tuple[str, str, str]]:
@@ -32,11 +47,7 @@ def _figures(report: Any) -> list[tuple[str, str, str]]:
     out = []
 
     def png(fig: Any) -> str:
-        buf = io.BytesIO()
-        fig.tight_layout()
-        fig.savefig(buf, format="png", dpi=90)
-        plt.close(fig)
-        return base64.b64encode(buf.getvalue()).decode()
+        return base64.b64encode(png_bytes(fig)).decode()
 
     layout = report.meta.get("layout")
     if layout:
@@ -169,8 +180,7 @@ def write_report(report: Any, out: Path) -> Path:
     body = "".join(f"<h2>{esc(title)}</h2><img alt='{esc(item)}' src='data:image/png;base64,{b64}'>"
                    for item, title, b64 in figs)
     page = (f"<!DOCTYPE html><html><head><meta charset='utf-8'><title>audit {esc(report.robot)}</title>"
-            "<style>body{font-family:sans-serif;max-width:1100px;margin:1em auto}table{border-collapse:collapse}"
-            "td,th{border:1px solid #ccc;padding:3px 6px;font-size:13px;vertical-align:top}</style></head><body>"
+            f"<style>{STYLE}</style></head><body>"
             f"<h1>Power-flow audit: {esc(report.robot)}: <span style='color:{_BADGE[report.verdict]}'>"
             f"{report.verdict}</span></h1><p>{esc(head)}</p>"
             f"<table><tr><th>check</th><th>kind</th><th>verdict</th><th>value</th><th>reason</th></tr>{rows}</table>"

@@ -312,7 +312,6 @@ def load_sweep_text(text: str | Mapping[str, Any], filename: str = "<sweep>", *,
         if item.path in seen:
             ctx.error(item.location, item.path, "is varied twice (in grid and in samples.parameters)")
         seen[item.path] = item.location
-    ctx.raise_if_errors()
     _check_values(robots, grid, dists, ctx)
     ctx.raise_if_errors()
     return SweepSpec(name=name, description=desc or "", file=filename, robots=tuple(robots), grid=tuple(grid),
