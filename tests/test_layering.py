@@ -32,7 +32,7 @@ def test_plant_and_control_never_import_each_other():
 
 
 def test_viewers_and_plots_stay_at_the_edges():
-    allowed = {PKG / "viz", PKG / "analysis" / "report.py"}
+    allowed = {PKG / "viz", PKG / "analysis" / "report.py", PKG / "sweeps" / "report.py"}
     for path in PKG.rglob("*.py"):
         if any(path == a or a in path.parents for a in allowed):
             continue

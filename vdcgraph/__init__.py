@@ -1,7 +1,8 @@
 """vdcgraph: virtual decomposition control of robots with flexible links, declared as a graph.
 
 The public entry points are imported lazily so that ``import vdcgraph`` stays fast: numpy, scipy and
-networkx are loaded only when a robot is loaded or simulated; rerun and matplotlib only when asked for.
+networkx are loaded only when a robot is loaded or simulated; rerun and matplotlib only when asked for,
+dask and pyarrow only when a sweep runs.
 """
 
 from __future__ import annotations
@@ -10,12 +11,13 @@ from typing import Any
 
 __version__ = "0.1.0"
 
-__all__ = ["__version__", "load_robot", "simulate", "stability", "ConfigError", "DivergenceError"]
+__all__ = ["__version__", "load_robot", "simulate", "stability", "sweep", "ConfigError", "DivergenceError"]
 
 _LAZY = {
     "load_robot": ("vdcgraph.description", "load_robot"),
     "simulate": ("vdcgraph.simulation", "simulate"),
     "stability": ("vdcgraph.analysis.stability", "stability"),
+    "sweep": ("vdcgraph.sweeps.engine", "sweep"),
     "ConfigError": ("vdcgraph.errors", "ConfigError"),
     "DivergenceError": ("vdcgraph.errors", "DivergenceError"),
 }

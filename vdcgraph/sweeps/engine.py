@@ -183,7 +183,7 @@ def _execute(jobs: list[Job], client: Any, workers: int | None, scheduler: str |
                 # One single-threaded process per core: the eigen-solvers hold the GIL between BLAS calls,
                 # and Dask's nanny already sets OMP/MKL/OPENBLAS_NUM_THREADS=1 in the workers it spawns.
                 cluster = LocalCluster(n_workers=workers or os.cpu_count() or 1, threads_per_worker=1,
-                                       processes=True, dashboard_address=None, silence_logs=logging.ERROR)
+                                       processes=True, dashboard_address=":0", silence_logs=logging.ERROR)
                 own.append(cluster)
                 client = Client(cluster)
             own.insert(0, client)

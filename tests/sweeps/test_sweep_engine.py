@@ -1,0 +1,163 @@
+"""Sweeps on Dask: the table equals serial certificates, survives a killed worker, resumes after Ctrl-C."""
+
+from __future__ import annotations
+
+import math
+import os
+import signal
+
+import pytest
+
+import vdcgraph
+from vdcgraph.errors import ConfigError
+from vdcgraph.sweeps import apply_overrides, load_sweep_text, read_results
+
+distributed = pytest.importorskip("distributed")
+
+MAP = """\
+schema_version: 1
+name: small_map
+robot: system1_robust
+grid:
+  link.EI: {logspace: [100, 10000, 4]}
+  plant.zeta: [0.001, 0.002, 0.005]
+"""
+
+# slower points (the marching law's larger state) so that a kill lands while points are being computed
+SLOW = """\
+schema_version: 1
+name: slow
+robot: paper_system1
+grid:
+  link.EI: {logspace: [200, 2000, 24]}
+"""
+
+
+@pytest.fixture(scope="module")
+def client():
+    from distributed import Client, LocalCluster
+
+    cluster = LocalCluster(n_workers=2, threads_per_worker=1, processes=True, dashboard_address=":0",
+                           silence_logs=50)
+    c = Client(cluster)
+    yield c
+    c.close()
+    cluster.close()
+
+
+def _same(a, b):
+    """Two tables equal but for the wall times (and floats to round-off: BLAS differs across processes)."""
+    assert a.column_names == b.column_names
+    ra, rb = a.to_pylist(), b.to_pylist()
+    assert len(ra) == len(rb)
+    for x, y in zip(ra, rb):
+        for k in x:
+            if k == "wall_time":
+                continue
+            if isinstance(x[k], float) and isinstance(y[k], float):
+                assert math.isclose(x[k], y[k], rel_tol=1e-9, abs_tol=1e-12), (k, x[k], y[k])
+            else:
+                assert x[k] == y[k], (k, x[k], y[k])
+
+
+def test_workers_run_this_vdcgraph(client):
+    # the workers are separate processes: they must import the code under test, with one BLAS thread
+    files = client.run(lambda: (vdcgraph.__file__, os.environ.get("OPENBLAS_NUM_THREADS")))
+    assert len(files) == 2
+    assert all(f == (vdcgraph.__file__, "1") for f in files.values())
+
+
+def test_two_workers_give_the_serial_certificates(client):
+    sw = load_sweep_text(MAP, "map.yaml")
+    table = vdcgraph.sweep(sw, client=client)
+    rows = table.to_pylist()
+    assert [r["point"] for r in rows] == list(range(12))
+    base = vdcgraph.load_robot("system1_robust")
+    for r, p in zip(rows, sw.points()):
+        assert r["link.EI"] == p.params["link.EI"] and r["plant.zeta"] == p.params["plant.zeta"]
+        rep = vdcgraph.stability(apply_overrides(base, p.params))
+        assert r["error"] is None and r["verdict"] == rep.verdict
+        assert math.isclose(r["spectral_radius"], rep.spectral_radius, rel_tol=1e-12)
+        assert math.isclose(r["growth_rate"], math.log(rep.spectral_radius) / rep.dt, rel_tol=1e-9, abs_tol=1e-12)
+        assert r["least_stable_where"] == rep.least_stable[0].where
+        assert math.isclose(r["mode1_zeta"], rep.flexible_modes[0]["closed_loop_zeta"], rel_tol=1e-9)
+    # the map crosses the boundary: the assertions above compare both verdicts
+    assert {r["verdict"] for r in rows} == {"stable", "unstable"}
+    # and the same table whatever the number of workers (here: none)
+    _same(table, vdcgraph.sweep(sw, workers=0))
+
+
+def test_a_killed_worker_loses_no_point_and_duplicates_none():
+    from distributed import Client, LocalCluster
+
+    sw = load_sweep_text(SLOW, "slow.yaml")
+    cluster = LocalCluster(n_workers=2, threads_per_worker=1, processes=True, dashboard_address=":0",
+                           silence_logs=50)
+    c = Client(cluster)
+    try:
+        reference = vdcgraph.sweep(sw, client=c)  # uninterrupted, on the same single-threaded workers
+        pids = c.run(os.getpid)
+        victim = sorted(pids.values())[0]
+        seen = []
+
+        def progress(done, failed, total):
+            seen.append(done)
+            if done == 3:  # mid-sweep: the other points are queued or running on both workers
+                os.kill(victim, signal.SIGKILL)
+
+        table = vdcgraph.sweep(sw, client=c, progress=progress)
+        c.wait_for_workers(1, timeout=60)
+        assert victim not in c.run(os.getpid).values()
+    finally:
+        c.close()
+        cluster.close()
+    assert seen == list(range(1, 25))  # every point reported once
+    assert table.column("point").to_pylist() == list(range(24))
+    assert table.column("error").null_count == 24
+    _same(table, reference)
+
+
+def test_interrupted_sweep_resumes_to_the_uninterrupted_table(client, tmp_path):
+    sw = load_sweep_text(MAP, "map.yaml")
+    full = vdcgraph.sweep(sw, client=client, out=tmp_path / "full")
+
+    def interrupt(done, failed, total):
+        if done == 5:
+            raise KeyboardInterrupt
+
+    out = tmp_path / "cut"
+    with pytest.raises(KeyboardInterrupt):
+        vdcgraph.sweep(sw, client=client, out=out, progress=interrupt)
+    kept = read_results(out)
+    assert kept.num_rows == 5 and not (out / "results.parquet").exists()  # what was received is on disk
+    computed = []
+    resumed = vdcgraph.sweep(sw, client=client, out=out, resume=True,
+                             progress=lambda d, f, t: computed.append(d))
+    assert computed == list(range(6, 13))  # only the 7 missing points were computed
+    _same(resumed, full)
+    import pyarrow.parquet as pq
+
+    _same(pq.read_table(out / "results.parquet"), full)
+    # a resume into a folder of another sweep is refused, located on the folder
+    other = load_sweep_text(MAP.replace("0.005", "0.006"), "map.yaml")
+    with pytest.raises(ConfigError, match="holds the points of another sweep"):
+        vdcgraph.sweep(other, workers=0, out=out, resume=True)
+
+
+def test_a_failing_point_is_a_row_with_its_error():
+    sw = load_sweep_text("""\
+schema_version: 1
+name: bad_draws
+robot: system1_robust
+samples:
+  count: 6
+  seed: 3
+  parameters:
+    plant.zeta: {normal: [0.001, 0.01]}
+""", "bad.yaml")
+    rows = vdcgraph.sweep(sw, workers=0).to_pylist()
+    bad = [r for r in rows if r["plant.zeta"] < 0]
+    good = [r for r in rows if r["plant.zeta"] >= 0]
+    assert bad and good  # this seed draws both
+    assert all(r["error"].startswith("plant.zeta must be >= 0 (got -") and r["verdict"] is None for r in bad)
+    assert all(r["error"] is None and r["verdict"] in ("stable", "unstable", "marginal") for r in good)
