@@ -11,6 +11,7 @@ import pytest
 import vdcgraph
 from vdcgraph.errors import ConfigError
 from vdcgraph.sweeps import apply_overrides, load_sweep_text, read_results
+from vdcgraph.sweeps.engine import local_client
 
 distributed = pytest.importorskip("distributed")
 
@@ -35,11 +36,7 @@ grid:
 
 @pytest.fixture(scope="module")
 def client():
-    from distributed import Client, LocalCluster
-
-    cluster = LocalCluster(n_workers=2, threads_per_worker=1, processes=True, dashboard_address=":0",
-                           silence_logs=50)
-    c = Client(cluster)
+    c, cluster = local_client(2)
     yield c
     c.close()
     cluster.close()
@@ -88,12 +85,8 @@ def test_two_workers_give_the_serial_certificates(client):
 
 
 def test_a_killed_worker_loses_no_point_and_duplicates_none():
-    from distributed import Client, LocalCluster
-
     sw = load_sweep_text(SLOW, "slow.yaml")
-    cluster = LocalCluster(n_workers=2, threads_per_worker=1, processes=True, dashboard_address=":0",
-                           silence_logs=50)
-    c = Client(cluster)
+    c, cluster = local_client(2)
     try:
         reference = vdcgraph.sweep(sw, client=c)  # uninterrupted, on the same single-threaded workers
         pids = c.run(os.getpid)

@@ -1,9 +1,10 @@
 """Running a sweep: on a Dask cluster (local by default), writing rows as they arrive, resumable.
 
-One Dask task per point: a point of a flexible robot costs tens of milliseconds to seconds, so the
-scheduler's overhead (about a millisecond a task) is small, and a worker that dies loses one point, which
-Dask runs again elsewhere (``distributed.scheduler.allowed-failures`` times, then the point is a row with
-the error). Rows are kept by point number, so a point finishing twice is stored once.
+A Dask task computes a small batch of points (up to 16, fewer for a short sweep: see
+:func:`_batch_size`): a light point costs about as much as the scheduler's and the driver's handling of a
+task. A worker that dies loses its batch, which Dask runs again elsewhere
+(``distributed.scheduler.allowed-failures`` times, then its points are rows with the error). Rows are
+kept by point number, so a point finishing twice is stored once.
 
 On disk (``out``)::
 
@@ -27,10 +28,10 @@ from pathlib import Path
 from typing import Any
 
 from vdcgraph.errors import ConfigError
-from vdcgraph.sweeps.point import Job, output_columns, run_point
+from vdcgraph.sweeps.point import Job, output_columns, run_point, run_points
 from vdcgraph.sweeps.spec import Point, SweepSpec, load_sweep, load_sweep_text
 
-__all__ = ["Progress", "read_results", "sweep"]
+__all__ = ["Progress", "local_client", "read_results", "sweep"]
 
 Progress = Callable[[int, int, int], None]
 """``progress(done, failed, total)``: points in the table so far (from disk too), how many have an error."""
@@ -162,6 +163,33 @@ def read_results(out: str | os.PathLike[str]) -> Any:
 # -------------------------------------------------------------------------------------- execution
 
 
+def _batch_size(n: int, workers: int) -> int:
+    """Points per Dask task: a few tasks per worker at the least, at most 16 points.
+
+    The scheduler and the driver spend a few milliseconds of CPU on every task, as much as a light point
+    costs; batching divides that, while a batch stays short enough (16 points) for the progress bar, for
+    balancing the last tasks, and for what a killed worker makes Dask recompute.
+    """
+    return max(1, min(16, n // (8 * max(workers, 1))))
+
+
+def local_client(workers: int | None = None) -> tuple[Any, Any]:
+    """A ``(Client, LocalCluster)`` as :func:`sweep` starts one: ``workers`` single-threaded processes.
+
+    One process per core (the default): the eigen-solvers hold the GIL between BLAS calls, and Dask's
+    nanny sets OMP/MKL/OPENBLAS_NUM_THREADS=1 in the workers it spawns. The workers' statistical profiler
+    (a thread sampling every 10 ms) is turned off: it costs a few % of CPU and a sweep never reads it.
+    Close both when done (client first).
+    """
+    import dask
+    from distributed import Client, LocalCluster
+
+    with dask.config.set({"distributed.worker.profile.enabled": False}):
+        cluster = LocalCluster(n_workers=workers or os.cpu_count() or 1, threads_per_worker=1, processes=True,
+                               dashboard_address=":0", silence_logs=logging.ERROR)
+    return Client(cluster), cluster
+
+
 def _execute(jobs: list[Job], client: Any, workers: int | None, scheduler: str | None) -> Iterator[dict[str, Any]]:
     if not jobs:
         return
@@ -178,31 +206,29 @@ def _execute(jobs: list[Job], client: Any, workers: int | None, scheduler: str |
             if scheduler is not None:
                 client = Client(scheduler)
             else:
-                from distributed import LocalCluster
-
-                # One single-threaded process per core: the eigen-solvers hold the GIL between BLAS calls,
-                # and Dask's nanny already sets OMP/MKL/OPENBLAS_NUM_THREADS=1 in the workers it spawns.
-                cluster = LocalCluster(n_workers=workers or os.cpu_count() or 1, threads_per_worker=1,
-                                       processes=True, dashboard_address=":0", silence_logs=logging.ERROR)
+                client, cluster = local_client(workers)
                 own.append(cluster)
-                client = Client(cluster)
             own.insert(0, client)
+        n_workers = max(1, len(client.scheduler_info(n_workers=-1).get("workers", {})))
+        size = _batch_size(len(jobs), n_workers)
+        batches = [jobs[i:i + size] for i in range(0, len(jobs), size)]
         token = uuid.uuid4().hex[:8]  # keys unique per run, so a second run on one client recomputes
-        futures = {client.submit(run_point, job, key=f"vdcgraph-point-{job.index}-{token}", pure=False): job
-                   for job in jobs}
+        futures = {client.submit(run_points, b, key=f"vdcgraph-points-{b[0].index}-{token}", pure=False): b
+                   for b in batches}
         pending = set(futures)
         try:
             for fut in as_completed(futures):
                 pending.discard(fut)
-                job = futures[fut]
+                batch = futures[fut]
                 try:
-                    row = fut.result()
+                    rows = fut.result()
                 except FutureCancelledError:
                     continue
-                except Exception as exc:  # KilledWorker: the point took its worker down every time
-                    row = {"point": job.index, "error": f"{type(exc).__name__}: {exc}", "wall_time": None}
+                except Exception as exc:  # KilledWorker: the batch took its worker down every time
+                    rows = [{"point": job.index, "error": f"{type(exc).__name__}: {exc}", "wall_time": None}
+                            for job in batch]
                 fut.release()
-                yield row
+                yield from rows
         finally:
             if pending:
                 client.cancel(list(pending))

@@ -14,7 +14,7 @@ from collections.abc import Mapping
 from dataclasses import dataclass
 from typing import Any
 
-__all__ = ["Job", "OUTPUT_COLUMNS", "output_columns", "run_point"]
+__all__ = ["Job", "OUTPUT_COLUMNS", "output_columns", "run_point", "run_points"]
 
 
 @dataclass(frozen=True)
@@ -83,10 +83,15 @@ def run_point(job: Job) -> dict[str, Any]:
             errors += _runs(model, job.compute, row)
         row["error"] = "; ".join(errors) or None
     except Exception as exc:  # one bad point must not end the sweep: its row says why
-        msg = str(exc).removeprefix("<override>: ")
+        msg = str(exc).replace("<override>: ", "").replace("\n", "; ")
         row["error"] = f"{type(exc).__name__}: {msg}" if not isinstance(exc, ValueError) else msg
     row["wall_time"] = time.perf_counter() - t0
     return row
+
+
+def run_points(jobs: list[Job]) -> list[dict[str, Any]]:
+    """:func:`run_point` for each job of a batch (one Dask task)."""
+    return [run_point(job) for job in jobs]
 
 
 def _stability(model: Any, modes: int) -> dict[str, Any]:
