@@ -131,20 +131,46 @@ def columns(sw: SweepSpec, rows: list[dict[str, Any]]) -> list[str]:
     return head + fixed + extra + ["wall_time", "error"]
 
 
+_TEXT = {"robot", "verdict", "least_stable_where", "audit_verdict", "audit_worst_check", "error"}
+_INTS = {"point", "sample", "seed"}
+
+
+def _param_kind(sw: SweepSpec, path: str) -> str:
+    """``"int"``, ``"float"`` or ``"str"``: the type of a parameter's column, from the sweep file alone."""
+    if any(d.path == path for d in sw.distributions):
+        return "float"
+    values = next(a.values for a in sw.grid if a.path == path)
+    if all(isinstance(v, bool) for v in values):
+        return "bool"
+    if all(isinstance(v, int) and not isinstance(v, bool) for v in values):
+        return "int"
+    if all(isinstance(v, (int, float)) and not isinstance(v, bool) for v in values):
+        return "float"
+    return "str"  # words, or words and numbers ("all", 3): as text
+
+
 def to_table(sw: SweepSpec, rows: list[dict[str, Any]]) -> Any:
-    """The rows as a ``pyarrow.Table`` in :func:`columns` order (missing values are null)."""
+    """The rows as a ``pyarrow.Table`` in :func:`columns` order (missing values are null).
+
+    Column types depend on the sweep file only (never on which rows a batch holds), so that every part of
+    the dataset has the same schema.
+    """
     import pyarrow as pa
 
-    cols = columns(sw, rows)
+    kinds = {p: _param_kind(sw, p) for p in sw.parameters}
     data = {}
-    for c in cols:
+    for c in columns(sw, rows):
         values = [r.get(c) for r in rows]
-        kinds = {type(v) for v in values if v is not None}
-        if kinds & {str} and kinds - {str}:  # a grid of mixed words and numbers ("all", 3): text
-            values = [None if v is None else str(v) for v in values]
-        elif kinds == {int, float} or kinds == {bool, float}:
-            values = [None if v is None else float(v) for v in values]
-        data[c] = pa.array(values, type=pa.string() if not kinds else None)
+        kind = kinds.get(c) or ("str" if c in _TEXT else "int" if c in _INTS else "bool" if c == "diverged"
+                                else "float")
+        if kind == "str":
+            data[c] = pa.array([None if v is None else str(v) for v in values], pa.string())
+        elif kind == "int":
+            data[c] = pa.array(values, pa.int64())
+        elif kind == "bool":
+            data[c] = pa.array(values, pa.bool_())
+        else:
+            data[c] = pa.array([None if v is None else float(v) for v in values], pa.float64())
     return pa.table(data)
 
 
