@@ -154,3 +154,22 @@ samples:
     assert bad and good  # this seed draws both
     assert all(r["error"].startswith("plant.zeta must be >= 0 (got -") and r["verdict"] is None for r in bad)
     assert all(r["error"] is None and r["verdict"] in ("stable", "unstable", "marginal") for r in good)
+
+
+def test_simulate_and_audit_columns_are_the_runs_numbers():
+    sw = load_sweep_text({"schema_version": 1, "name": "runs", "robot": "system1_robust",
+                          "grid": {"link.EI": [300.0]},
+                          "compute": {"simulate": {"duration": 0.3}, "audit": {"duration": 0.3}}}, "runs")
+    table = vdcgraph.sweep(sw, workers=0)
+    assert "verdict" not in table.column_names  # only what was asked for
+    base = vdcgraph.load_robot("system1_robust")
+    for r, p in zip(table.to_pylist(), sw.points()):
+        model = apply_overrides(base, p.params)
+        s = vdcgraph.simulate(model, 0.3).summary
+        for key in ("max_tip_error", "final_tip_error", "max_tip_angle", "peak_f_B", "peak_m_B"):
+            assert r[key] == pytest.approx(s[key], rel=1e-12), key
+        assert r["diverged"] is False and r["command_noise_rms_f_B"] is None  # ideal sensors
+        from vdcgraph.analysis.audit import audit
+
+        assert r["audit_verdict"] == audit(model, 0.3, mesh_study=False).verdict
+        assert r["audit_worst_check"] and r["error"] is None

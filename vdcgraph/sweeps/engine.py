@@ -123,10 +123,35 @@ def _point_columns(sw: SweepSpec, p: Point) -> dict[str, Any]:
     return out
 
 
+_RUN_COLUMNS: dict[str, list[str]] = {}
+
+
+def _run_columns(sw: SweepSpec) -> list[str]:
+    """A run's per-actuator columns (``peak_f_B``, ``command_noise_rms_f_B``, ...) over the sweep's robots.
+
+    Known before any point runs, so that every part of the dataset has the same columns.
+    """
+    if "simulate" not in sw.compute:
+        return []
+    if sw.fingerprint not in _RUN_COLUMNS:
+        from vdcgraph.description import load_robot
+        from vdcgraph.graph.signals import input_names
+
+        names: list[str] = []
+        for r in sw.robots:
+            names += [n for n in input_names(load_robot(r.path)) if n not in names]
+        _RUN_COLUMNS[sw.fingerprint] = [f"peak_{n}" for n in names] + [f"command_noise_rms_{n}" for n in names]
+    return _RUN_COLUMNS[sw.fingerprint]
+
+
 def columns(sw: SweepSpec, rows: list[dict[str, Any]]) -> list[str]:
-    """Table column order: point, robot, (sample, seed), parameters, outputs, extra outputs, wall_time, error."""
+    """Table column order: point, robot, (sample, seed), parameters, outputs, wall_time, error.
+
+    Outputs a point has beyond those known in advance (none, unless a parameter changes a robot's
+    actuators) come last before ``wall_time``, sorted.
+    """
     head = ["point", "robot"] + (["sample", "seed"] if sw.count else []) + list(sw.parameters)
-    fixed = output_columns(sw.compute)
+    fixed = output_columns(sw.compute) + _run_columns(sw)
     extra = sorted({k for r in rows for k in r} - set(head) - set(fixed) - {"wall_time", "error"})
     return head + fixed + extra + ["wall_time", "error"]
 
