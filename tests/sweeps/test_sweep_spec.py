@@ -129,4 +129,4 @@ def test_bundled_sweeps_are_valid():
     s2 = load_sweep("system2_montecarlo")
     assert s2.count == 200 and s2.n_points == 400
     zeta = [p.params["plant.zeta"] for p in s2.points()]
-    assert 5e-4 <= min(zeta) and max(zeta) <= 1e-2
+    assert min(zeta) >= 5e-4 and max(zeta) <= 1e-2

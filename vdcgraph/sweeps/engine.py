@@ -18,6 +18,7 @@ rows received so far before it propagates.
 
 from __future__ import annotations
 
+import contextlib
 import json
 import logging
 import os
@@ -232,11 +233,11 @@ def local_client(workers: int | None = None) -> tuple[Any, Any]:
     (a thread sampling every 10 ms) is turned off: it costs a few % of CPU and a sweep never reads it.
     Close both when done (client first).
     """
-    import dask
-    from distributed import Client, LocalCluster
-
     import signal
     import threading
+
+    import dask
+    from distributed import Client, LocalCluster
 
     # Ctrl-C reaches every process of the terminal's group: the driver handles it (writes the rows, closes
     # the cluster); workers spawned while SIGINT is ignored keep ignoring it (an exec keeps an ignored
@@ -297,10 +298,8 @@ def _execute(jobs: list[Job], client: Any, workers: int | None, scheduler: str |
                 client.cancel(list(pending))
     finally:
         for obj in own:
-            try:
+            with contextlib.suppress(Exception):  # closing after an interrupt may find workers already gone
                 obj.close()
-            except Exception:  # closing after an interrupt may find workers already gone
-                pass
 
 
 # -------------------------------------------------------------------------------------- storage

@@ -127,7 +127,7 @@ def growth_curve(table: Any, spec: SweepSpec) -> Any:
         ax.plot(xv, gv, "-", color=c, lw=1.2, label=r.label)
         ax.scatter(xv, gv, s=14, zorder=3, c=[_VERDICT_COLOR.get(x["verdict"], "k") for x in mine],
                    edgecolors=c, linewidths=0.6)
-    for k, s in enumerate(stable_ranges(table, spec)):
+    for s in stable_ranges(table, spec):
         i = [r.label for r in spec.robots].index(s.robot)
         ax.axvspan(s.low, s.high, color=colors[i % len(colors)], alpha=0.10, lw=0)
     ax.axhline(0.0, color="k", lw=0.8)

@@ -34,6 +34,7 @@ sees the same random plants (common random numbers: a difference between two law
 
 from __future__ import annotations
 
+import contextlib
 import hashlib
 import json
 import math
@@ -336,11 +337,9 @@ def _robots(node: YNode, base: Path, ctx: Context) -> list[RobotRef]:
         if value is INVALID:
             continue
         p = base / value
-        if not p.is_file():
-            try:
-                p = bundled_robot_path(value) if "/" not in value else p
-            except ConfigError:
-                pass
+        if not p.is_file() and "/" not in value:
+            with contextlib.suppress(ConfigError):
+                p = bundled_robot_path(value)
         if not p.is_file():
             ctx.error(sub, path, f"names no robot file (relative to the sweep file) and no bundled robot "
                                  f"(got '{value}'{did_you_mean(Path(value).stem, bundled_robots())})")
@@ -362,7 +361,7 @@ def _scalar(node: YNode, path: str, ctx: Context) -> Any:
     if not isinstance(node, YScalar) or node.value is None:
         return ctx.error(node, path, f"must be a number or a word (got {node.kind_name})")
     v = node.value
-    if isinstance(v, bool) or isinstance(v, (int, float)):
+    if isinstance(v, (bool, int, float)):
         return v
     if not node.quoted:
         num = Number().parse(node, path, Context(ctx.file))
@@ -460,7 +459,7 @@ def _samples(node: YNode | None, ctx: Context) -> tuple[int, int, list[Distribut
         ctx.error(node, "samples.parameters", "samples is missing the required key 'parameters' "
                                               "(dotted paths to distributions)", prefix=False)
     dists = []
-    for key, sub, loc in _paths(node.get("parameters"), "samples.parameters", ctx):
+    for key, sub, _ in _paths(node.get("parameters"), "samples.parameters", ctx):
         path = f"samples.parameters.{key}"
         picked = _single_key(sub, path, ctx, DISTRIBUTIONS, "distribution")
         if picked is None:
