@@ -168,6 +168,7 @@ def histograms(table: Any, spec: SweepSpec) -> Any:
         if c == "growth_rate":
             ax.axvline(0.0, color="k", lw=0.8)
         ax.set_xlabel(c + (" [1/s]" if c == "growth_rate" else ""), fontsize=8)
+        ax.ticklabel_format(axis="x", style="sci", scilimits=(-3, 4), useOffset=False)
         ax.tick_params(labelsize=7)
     for ax in list(axes.flat)[len(cols):]:
         ax.axis("off")
