@@ -11,7 +11,7 @@ robot:
   paper: paper_system1     # the printed law (marching); rigid + 3 flexible modes, zeta 0
 
 grid:
-  link.EI: {logspace: [5, 5.0e4, 41]}   # [N m^2] 10 points a decade; the controller's model and the plant both
+  link.EI: {logspace: [5, 5.0e4, 161]}   # [N m^2] 40 points a decade (the paper law's stable band is narrow); model and plant both
 
 compute:
   stability: {modes: 3}

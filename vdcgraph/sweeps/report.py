@@ -129,9 +129,19 @@ def growth_curve(table: Any, spec: SweepSpec) -> Any:
                    edgecolors=c, linewidths=0.6)
     for s in stable_ranges(table, spec):
         i = [r.label for r in spec.robots].index(s.robot)
-        ax.axvspan(s.low, s.high, color=colors[i % len(colors)], alpha=0.10, lw=0)
+        if s.low == s.high:  # one stable grid point: a line, a span would have no width
+            ax.axvline(s.low, color=colors[i % len(colors)], alpha=0.35, lw=3)
+        else:
+            ax.axvspan(s.low, s.high, color=colors[i % len(colors)], alpha=0.10, lw=0)
     ax.axhline(0.0, color="k", lw=0.8)
-    ax.set_yscale("symlog", linthresh=1e-2)
+    g = np.abs([x["growth_rate"] for x in rows if x.get("growth_rate") is not None])
+    g = g[np.isfinite(g) & (g > 0)]
+    # Linear near 0 only below the smallest rate shown, so that slow decays do not sit on the 0 line.
+    lin = 10.0 ** np.floor(np.log10(g.min())) if g.size else 1e-2
+    ax.set_yscale("symlog", linthresh=float(np.clip(lin, 1e-6, 1.0)))
+    signed = [x["growth_rate"] for x in rows if x.get("growth_rate") is not None and np.isfinite(x["growth_rate"])]
+    if signed:
+        ax.set_ylim(bottom=3 * min(min(signed), -lin))
     if _logscale(axis):
         ax.set_xscale("log")
     ax.set_xlabel(axis.path)
