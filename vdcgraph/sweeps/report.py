@@ -65,8 +65,9 @@ def _norm(g: np.ndarray) -> Any:
     lo = float(finite.min()) if finite.size else -1.0
     hi = float(finite.max()) if finite.size else 1.0
     span = max(abs(lo), abs(hi), 1e-12)
-    # Centre the colours on 0 (the boundary) whatever the range on each side.
-    return TwoSlopeNorm(vmin=min(lo, -1e-3 * span), vcenter=0.0, vmax=max(hi, 1e-3 * span))
+    # Centre the colours on 0 (the boundary), each side over its own range: stable points decay at rates
+    # much smaller than the unstable ones grow, and must still look blue.
+    return TwoSlopeNorm(vmin=lo if lo < 0 else -1e-3 * span, vcenter=0.0, vmax=hi if hi > 0 else 1e-3 * span)
 
 
 def stability_map(table: Any, spec: SweepSpec, robot: str, ax_x: Axis, ax_y: Axis) -> Any:
@@ -89,7 +90,11 @@ def stability_map(table: Any, spec: SweepSpec, robot: str, ax_x: Axis, ax_y: Axi
     fig, ax = plt.subplots(figsize=(6.4, 4.6))
     mesh = ax.pcolormesh(_edges(xs, logx), _edges(ys, logy), np.ma.masked_invalid(G), cmap="RdBu_r",
                          norm=_norm(G), shading="flat")
-    fig.colorbar(mesh, ax=ax, label="growth rate ln(rho)/dT [1/s]")
+    norm = mesh.norm
+    cbar = fig.colorbar(mesh, ax=ax, label="growth rate ln(rho)/dT [1/s]")
+    # The two sides of 0 have their own scales: tick both ends and 0 so neither is misread.
+    cbar.set_ticks([norm.vmin, 0.0, 0.5 * norm.vmax, norm.vmax])
+    cbar.set_ticklabels([f"{norm.vmin:.2g}", "0", f"{0.5 * norm.vmax:.2g}", f"{norm.vmax:.2g}"])
     if np.nanmin(G) < 0 < np.nanmax(G) and min(G.shape) > 1:
         ax.contour(xs, ys, G, levels=[0.0], colors="k", linewidths=1.6)
         ax.plot([], [], "k-", lw=1.6, label="growth rate 0: stable | unstable")
