@@ -495,8 +495,8 @@ class _SweepProgress:
         rate = (done - self.first) / elapsed if elapsed > 0 else 0.0
         eta = (total - done) / rate if rate > 0 else float("inf")
         frac = done / max(total, 1)
-        text = (f"\r  [{'#' * int(30 * frac):<30s}] {done}/{total} done, {failed} failed, "
-                f"ETA {eta:6.0f} s " if eta < float("inf") else "")
+        left = f"ETA {eta:.0f} s" if eta < float("inf") else "ETA ?"
+        text = f"\r  [{'#' * int(30 * frac):<30s}] {done}/{total} done, {failed} failed, {left}   "
         self.stream.write(text)
         self.stream.flush()
         self.open = True

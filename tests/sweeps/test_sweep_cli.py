@@ -60,3 +60,19 @@ def test_bad_input_is_one_located_line_and_exit_2(tmp_path, capsys):
     assert "--workers must be >= 0 (got -1)" in capsys.readouterr().err
     assert main(["sweep", "no_such_sweep"]) == 2
     assert "no bundled sweep of that name" in capsys.readouterr().err
+
+
+def test_progress_bar_counts_done_failed_and_time_left():
+    import io
+
+    from vdcgraph.cli import _SweepProgress
+
+    buf = io.StringIO()
+    bar = _SweepProgress(buf)
+    bar(41, 0, 50)  # resumed: 40 points were on disk, this is the first computed here
+    bar(45, 2, 50)
+    bar.close()
+    lines = buf.getvalue().split("\r")
+    assert "41/50 done, 0 failed, ETA" in lines[1]
+    assert "45/50 done, 2 failed, ETA" in lines[2] and "[" + "#" * 27 in lines[2]
+    assert buf.getvalue().endswith("\n")

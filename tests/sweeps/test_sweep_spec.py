@@ -96,6 +96,8 @@ def test_missing_robot_and_bad_robot_name():
     assert any("missing the required key 'robot'" in x for x in _errors("schema_version: 1\nname: x\n"))
     (line,) = _errors("schema_version: 1\nname: x\nrobot: paper_sytem1\n")
     assert line.startswith("s.yaml:3:8:") and "did you mean 'paper_system1'" in line
+    (line,) = _errors('schema_version: 1\nname: x\nrobot: {"a/b": system1_robust}\n')
+    assert line.startswith("s.yaml:3:9: robot.a/b is not a valid label")
 
 
 def test_robot_paths_are_relative_to_the_sweep_file(tmp_path):

@@ -330,6 +330,9 @@ class _Store:
                                   "file, a robot file or what is computed has changed since); use another --out, "
                                   "or run without --resume to start over")
             self.rows = _read_parts(self.parts)
+        elif resume and any(self.parts.glob("part-*.parquet")):
+            raise ConfigError(f"{out}: holds points but no sweep.json, so they cannot be matched to this sweep; "
+                              "use another --out, or run without --resume to start over")
         elif not resume:
             for stale in [*self.parts.glob("part-*.parquet"), out / "results.parquet"]:
                 stale.unlink(missing_ok=True)  # a fresh run: the old rows would be mixed with the new

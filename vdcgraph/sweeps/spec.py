@@ -38,6 +38,7 @@ import contextlib
 import hashlib
 import json
 import math
+import re
 from collections.abc import Mapping
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -53,6 +54,7 @@ __all__ = ["SCHEMA_VERSION", "COMPUTE", "Axis", "Distribution", "Point", "RobotR
 SCHEMA_VERSION = 1
 TOP_LEVEL_KEYS = ("schema_version", "name", "description", "robot", "grid", "samples", "compute")
 GRIDS = ("values", "linspace", "logspace")
+_LABEL_RE = re.compile(r"^[A-Za-z0-9_][A-Za-z0-9_-]*$")
 DISTRIBUTIONS = ("uniform", "log_uniform", "normal")
 
 def _compute_specs() -> dict[str, Spec]:
@@ -333,6 +335,10 @@ def _robots(node: YNode, base: Path, ctx: Context) -> list[RobotRef]:
     out = []
     for label, sub in items:
         path = "robot" if label is None else f"robot.{label}"
+        if label is not None and not _LABEL_RE.match(label):
+            ctx.error(node.key_location(label), path, "is not a valid label: use letters, digits, _ and - "
+                                                       "(it names the robot's rows and pictures)")
+            continue
         value = Text().convert(sub, path, ctx)
         if value is INVALID:
             continue
