@@ -101,6 +101,13 @@ def test_a_killed_worker_loses_no_point_and_duplicates_none():
         table = vdcgraph.sweep(sw, client=c, progress=progress)
         c.wait_for_workers(1, timeout=60)
         assert victim not in c.run(os.getpid).values()
+
+        def lost(dask_scheduler):  # tasks the dead worker was computing, sent back to be run again
+            return [str(key) for key, start, _, _, stimulus, *_ in dask_scheduler.transition_log
+                    if start == "processing" and str(stimulus).startswith("handle-worker-cleanup")]
+
+        retried = c.run_on_scheduler(lost)
+        assert retried and all(k.startswith("vdcgraph-points-") for k in retried)
     finally:
         c.close()
         cluster.close()
