@@ -192,24 +192,50 @@ def histograms(table: Any, spec: SweepSpec) -> Any:
     return fig
 
 
+def _varying(table: Any, names: list[str]) -> list[str]:
+    """The columns among ``names`` that exist and vary (a constant one says nothing against a parameter)."""
+    out = []
+    for c in names:
+        if c not in table.column_names:
+            continue
+        v = np.array([x for x in table.column(c).to_pylist() if x is not None], float)
+        v = v[np.isfinite(v)]
+        # Beyond round-off; a radius within 1e-12 of 1 gives growth rates that differ by ~1e-7 1/s for nothing.
+        tol = 1e-6 if c == "growth_rate" else 1e-6 * max(abs(v).max(), 1e-300)
+        if v.size > 1 and v.max() - v.min() > tol:
+            out.append(c)
+    return out
+
+
+_SENSITIVE = ("growth_rate", "mode1_zeta", "max_tip_error")
+
+
 def sensitivity(table: Any, spec: SweepSpec) -> Any:
-    """The growth rate against each random parameter (one dot per sample)."""
+    """Outputs (growth rate, first mode's damping, largest tip error) against each random parameter."""
     plt = _plt()
     params = [d.path for d in spec.distributions]
-    fig, axes = plt.subplots(1, len(params), figsize=(3.6 * len(params), 3.0), squeeze=False)
-    rows = [x for x in table.to_pylist() if x.get("growth_rate") is not None]
-    for ax, p in zip(axes.flat, params):
-        for r in spec.robots:
-            mine = [x for x in rows if x["robot"] == r.label]
-            ax.scatter([x[p] for x in mine], [x["growth_rate"] for x in mine], s=6, alpha=0.7, label=r.label)
-        ax.axhline(0.0, color="k", lw=0.8)
-        ax.set_xlabel(p, fontsize=8)
-        ax.tick_params(labelsize=7)
-        if any(d.path == p and d.kind == "log_uniform" for d in spec.distributions):
-            ax.set_xscale("log")
-    axes.flat[0].set_ylabel("growth rate [1/s]", fontsize=8)
+    outputs = _varying(table, list(_SENSITIVE)) or ["growth_rate"]
+    fig, axes = plt.subplots(len(outputs), len(params), figsize=(3.6 * len(params), 2.6 * len(outputs)),
+                             squeeze=False)
+    rows = table.to_pylist()
+    for i, out in enumerate(outputs):
+        for j, p in enumerate(params):
+            ax = axes[i, j]
+            for r in spec.robots:
+                mine = [x for x in rows if x["robot"] == r.label and x.get(out) is not None]
+                ax.scatter([x[p] for x in mine], [x[out] for x in mine], s=6, alpha=0.7, label=r.label)
+            if out == "growth_rate":
+                ax.axhline(0.0, color="k", lw=0.8)
+            if any(d.path == p and d.kind == "log_uniform" for d in spec.distributions):
+                ax.set_xscale("log")
+            ax.tick_params(which="both", labelsize=7)
+            if i == len(outputs) - 1:
+                ax.set_xlabel(p, fontsize=8)
+            if j == 0:
+                ax.set_ylabel(out + (" [1/s]" if out == "growth_rate" else " [m]" if out == "max_tip_error" else ""),
+                              fontsize=8)
     if len(spec.robots) > 1:
-        axes.flat[0].legend(fontsize=7)
+        axes[0, 0].legend(fontsize=7)
     return fig
 
 
@@ -230,7 +256,7 @@ def figures(table: Any, spec: SweepSpec) -> list[tuple[str, str, bytes]]:
         out.append(("histograms.png", f"distributions over {spec.count} random samples",
                     png_bytes(histograms(table, spec))))
         if spec.distributions:
-            out.append(("sensitivity.png", "growth rate against each random parameter",
+            out.append(("sensitivity.png", "outputs against each random parameter",
                         png_bytes(sensitivity(table, spec))))
     return out
 
@@ -268,12 +294,15 @@ def write_report(table: Any, spec: SweepSpec, out: str | Path) -> Path:
     for _, title, data in figs:
         parts.append(f"<h2>{esc(title)}</h2><img alt='{esc(title)}' "
                      f"src='data:image/png;base64,{base64.b64encode(data).decode()}'>")
-    worst = worst_points(table, spec)
-    if worst and (spec.count or len(spec.grid) != 1):
+    if spec.count or len(spec.grid) != 1:
         cols = ["point", "robot", *spec.parameters, "verdict", "growth_rate", "spectral_radius",
-                "least_stable_where", "least_stable_hz"]
+                "least_stable_where", "least_stable_hz", "mode1_zeta"]
         cols += [c for c in ("max_tip_error", "audit_verdict") if c in table.column_names]
-        parts.append("<h2>worst cases (largest growth rate)</h2>" + _table_html(worst, cols))
+        for by, what in (("growth_rate", "largest growth rate"), ("max_tip_error", "largest tip error")):
+            worst = worst_points(table, spec, by=by) if by in _varying(table, [by]) else []
+            if worst:
+                parts.append(f"<h2>worst cases: {what}</h2>" + _table_html(worst, [c for c in cols
+                                                                                  if c in table.column_names]))
     if errors:
         parts.append(f"<h2>failed points ({len(errors)}; the first 50)</h2>"
                      + _table_html(errors[:50], ["point", "robot", *spec.parameters, "error"]))

@@ -66,12 +66,12 @@ def stable_ranges(table: Any, spec: SweepSpec) -> list[StableRange]:
     return out
 
 
-def worst_points(table: Any, spec: SweepSpec, count: int = 10) -> list[dict[str, Any]]:
-    """The ``count`` points with the largest growth rate (the least stable), worst first."""
-    if "growth_rate" not in table.column_names:
+def worst_points(table: Any, spec: SweepSpec, count: int = 10, by: str = "growth_rate") -> list[dict[str, Any]]:
+    """The ``count`` points with the largest ``by`` (the least stable, for the growth rate), worst first."""
+    if by not in table.column_names:
         return []
-    rows = [r for r in table.to_pylist() if r.get("growth_rate") is not None]
-    rows.sort(key=lambda r: (-r["growth_rate"], r["point"]))
+    rows = [r for r in table.to_pylist() if r.get(by) is not None]
+    rows.sort(key=lambda r: (-abs(r[by]) if by.endswith("tip_error") else -r[by], r["point"]))
     return rows[:count]
 
 
