@@ -180,3 +180,17 @@ def test_simulate_and_audit_columns_are_the_runs_numbers():
 
         assert r["audit_verdict"] == audit(model, 0.3, mesh_study=False).verdict
         assert r["audit_worst_check"] and r["error"] is None
+
+
+def test_cli_runs_on_an_existing_cluster_by_its_address(client, tmp_path, capsys):
+    import pyarrow.parquet as pq
+
+    from vdcgraph.cli import main
+
+    (tmp_path / "map.yaml").write_text(MAP)
+    out = tmp_path / "o"
+    assert main(["sweep", str(tmp_path / "map.yaml"), "--scheduler", client.scheduler.address, "--out", str(out),
+                 "--no-report"]) == 0
+    assert "small_map: 12 points, 0 failed" in capsys.readouterr().out
+    assert len(client.scheduler_info()["workers"]) == 2  # the cluster is still there: it was not ours to close
+    _same(pq.read_table(out / "results.parquet"), vdcgraph.sweep(load_sweep_text(MAP, "map.yaml"), client=client))
