@@ -261,8 +261,9 @@ def _execute(jobs: list[Job], client: Any, workers: int | None, scheduler: str |
         for job in jobs:
             yield run_point(job)
         return
+    from concurrent.futures import CancelledError  # what a cancelled Dask future raises, in every version
+
     from distributed import Client, as_completed
-    from distributed.client import FutureCancelledError
 
     own: list[Any] = []
     try:
@@ -273,7 +274,7 @@ def _execute(jobs: list[Job], client: Any, workers: int | None, scheduler: str |
                 client, cluster = local_client(workers)
                 own.append(cluster)
             own.insert(0, client)
-        n_workers = max(1, len(client.scheduler_info(n_workers=-1).get("workers", {})))
+        n_workers = max(1, len(client.nthreads()))
         size = _batch_size(len(jobs), n_workers)
         batches = [jobs[i:i + size] for i in range(0, len(jobs), size)]
         token = uuid.uuid4().hex[:8]  # keys unique per run, so a second run on one client recomputes
@@ -286,7 +287,7 @@ def _execute(jobs: list[Job], client: Any, workers: int | None, scheduler: str |
                 batch = futures[fut]
                 try:
                     rows = fut.result()
-                except FutureCancelledError:
+                except CancelledError:
                     continue
                 except Exception as exc:  # KilledWorker: the batch took its worker down every time
                     rows = [{"point": job.index, "error": f"{type(exc).__name__}: {exc}", "wall_time": None}
