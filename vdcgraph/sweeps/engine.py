@@ -26,11 +26,14 @@ import time
 import uuid
 from collections.abc import Callable, Iterator, Mapping
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 from vdcgraph.errors import ConfigError
 from vdcgraph.sweeps.point import Job, output_columns, run_point, run_points
 from vdcgraph.sweeps.spec import Point, SweepSpec, load_sweep, load_sweep_text
+
+if TYPE_CHECKING:
+    import pyarrow as pa
 
 __all__ = ["Progress", "local_client", "read_results", "sweep"]
 
@@ -45,7 +48,7 @@ _FLUSH_SECONDS = 2.0
 
 def sweep(spec: str | os.PathLike[str] | Mapping[str, Any] | SweepSpec, client: Any = None, *,
           workers: int | None = None, scheduler: str | None = None, out: str | os.PathLike[str] | None = None,
-          resume: bool = False, progress: Progress | None = None) -> Any:
+          resume: bool = False, progress: Progress | None = None) -> pa.Table:
     """Run a sweep and return its table, one row per point, sorted by point.
 
     Parameters
@@ -175,7 +178,7 @@ def _param_kind(sw: SweepSpec, path: str) -> str:
     return "str"  # words, or words and numbers ("all", 3): as text
 
 
-def to_table(sw: SweepSpec, rows: list[dict[str, Any]]) -> Any:
+def to_table(sw: SweepSpec, rows: list[dict[str, Any]]) -> pa.Table:
     """The rows as a ``pyarrow.Table`` in :func:`columns` order (missing values are null).
 
     Column types depend on the sweep file only (never on which rows a batch holds), so that every part of
@@ -200,7 +203,7 @@ def to_table(sw: SweepSpec, rows: list[dict[str, Any]]) -> Any:
     return pa.table(data)
 
 
-def read_results(out: str | os.PathLike[str]) -> Any:
+def read_results(out: str | os.PathLike[str]) -> pa.Table:
     """The rows stored in a sweep's ``out`` directory so far (sorted by point), as a ``pyarrow.Table``."""
     out = Path(out)
     meta = json.loads((out / "sweep.json").read_text())
