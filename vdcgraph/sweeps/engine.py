@@ -228,6 +228,14 @@ def _batch_size(n: int, workers: int) -> int:
     return max(1, min(16, n // (8 * max(workers, 1))))
 
 
+def _cores() -> int:
+    """The cores this process may run on (its CPU affinity, which a container or taskset may restrict)."""
+    try:
+        return max(1, len(os.sched_getaffinity(0)))
+    except AttributeError:  # macOS, Windows
+        return os.cpu_count() or 1
+
+
 def local_client(workers: int | None = None) -> tuple[Any, Any]:
     """A ``(Client, LocalCluster)`` as :func:`sweep` starts one: ``workers`` single-threaded processes.
 
@@ -249,7 +257,7 @@ def local_client(workers: int | None = None) -> tuple[Any, Any]:
     previous = signal.signal(signal.SIGINT, signal.SIG_IGN) if main else None
     try:
         with dask.config.set({"distributed.worker.profile.enabled": False}):
-            cluster = LocalCluster(n_workers=workers or os.cpu_count() or 1, threads_per_worker=1, processes=True,
+            cluster = LocalCluster(n_workers=workers or _cores(), threads_per_worker=1, processes=True,
                                    dashboard_address=":0", silence_logs=logging.ERROR)
     finally:
         if main:
