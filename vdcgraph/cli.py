@@ -521,8 +521,15 @@ class _SweepProgress:
     configure=_sweep_args,
 )
 def _sweep(args: argparse.Namespace) -> int:
+    import os
     import time
     from pathlib import Path
+
+    if args.workers == 0 and "numpy" not in sys.modules:
+        # Computing here, one point at a time: one BLAS thread, as in a Dask worker. Set before numpy loads
+        # (it reads them once); a multi-threaded BLAS on these small matrices only fights other processes.
+        for var in ("OPENBLAS_NUM_THREADS", "OMP_NUM_THREADS", "MKL_NUM_THREADS"):
+            os.environ.setdefault(var, "1")
 
     from vdcgraph.sweeps import load_sweep, sweep
     from vdcgraph.sweeps.summary import summary_lines
