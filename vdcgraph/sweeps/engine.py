@@ -228,6 +228,14 @@ def _batch_size(n: int, workers: int) -> int:
     return max(1, min(16, n // (8 * max(workers, 1))))
 
 
+_QUIET_WORKERS = {
+    "distributed.worker.profile.enabled": False,             # a thread sampling stacks every 10 ms; never read
+    "distributed.admin.tick.interval": "1s",                 # the event loop's liveness check (20 ms)
+    "distributed.worker.memory.monitor-interval": "1s",      # the memory check (100 ms); points use little
+    "distributed.admin.system-monitor.interval": "2s",       # CPU/network statistics (500 ms) for the dashboard
+}
+
+
 def _cores() -> int:
     """The cores this process may run on (its CPU affinity, which a container or taskset may restrict)."""
     try:
@@ -240,9 +248,9 @@ def local_client(workers: int | None = None) -> tuple[Any, Any]:
     """A ``(Client, LocalCluster)`` as :func:`sweep` starts one: ``workers`` single-threaded processes.
 
     One process per core (the default): the eigen-solvers hold the GIL between BLAS calls, and Dask's
-    nanny sets OMP/MKL/OPENBLAS_NUM_THREADS=1 in the workers it spawns. The workers' statistical profiler
-    (a thread sampling every 10 ms) is turned off: it costs a few % of CPU and a sweep never reads it.
-    Close both when done (client first).
+    nanny sets OMP/MKL/OPENBLAS_NUM_THREADS=1 in the workers it spawns. The workers' own periodic work is
+    made rarer (:data:`_QUIET_WORKERS`): it competes with the points for the GIL and the core (about 5 %
+    of a point's CPU measured on 13 ms points). Close both when done (client first).
     """
     import signal
     import threading
@@ -256,7 +264,7 @@ def local_client(workers: int | None = None) -> tuple[Any, Any]:
     main = threading.current_thread() is threading.main_thread()
     previous = signal.signal(signal.SIGINT, signal.SIG_IGN) if main else None
     try:
-        with dask.config.set({"distributed.worker.profile.enabled": False}):
+        with dask.config.set(_QUIET_WORKERS):
             cluster = LocalCluster(n_workers=workers or _cores(), threads_per_worker=1, processes=True,
                                    dashboard_address=":0", silence_logs=logging.ERROR)
     finally:
