@@ -100,6 +100,9 @@ def main() -> int:
           "of other processes does not change)")
     print(f"  CPU-bound speed-up   {args.workers * c_serial / c_sweep:7.2f} x   (workers * serial CPU / sweep CPU: "
           "the speed-up with the cores to ourselves)")
+    share = c_sweep / (args.workers * t_sweep)
+    print(f"  core share           {share:7.0%}     of each of the {args.workers} cores our processes got during the "
+          f"sweep (the serial loop got {c_serial / t_serial:.0%} of one): below 100 %, other processes had the rest")
     print("  all repeats: serial " + ", ".join(f"{t:.2f}" for t in serial) + " s; sweep "
           + ", ".join(f"{r[0]:.2f}" for r in runs) + " s")
     return 0 if speedup >= 1.7 and overhead <= 0.010 else 1
