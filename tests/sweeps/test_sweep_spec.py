@@ -119,6 +119,10 @@ def test_overrides_by_dotted_path_reach_sections_and_subsystems():
     assert m2.controller.base_damper.cutoff == 8.0 and m2.controller.base_damper.order == 4
     with pytest.raises(ConfigError, match=r"subsystems.link.EI must be > 0 \(got -1"):
         apply_overrides(m, {"link.EI": -1.0})
+    # a subsystem change is held to what the VDC solver can run, as the file itself is
+    with pytest.raises(ConfigError, match=r"link.k_v must be 0 with propagation: series"):
+        apply_overrides(m, {"link.k_v": 1.0})
+    assert apply_overrides(vdcgraph.load_robot("paper_system1"), {"link.k_v": 1.0}).subsystem("link").params.k_v == 1
 
 
 def test_bundled_sweeps_are_valid():

@@ -219,13 +219,7 @@ class Model:
             new["task"] = resolve_task(task, types, None, ctx,
                                        params={s.name: s.params for s in self.subsystems})
         ctx.raise_if_errors()
-        changed = dataclasses.replace(self, **new)
-        from vdcgraph.graph.limits import vdc_limits
-
-        for limit in vdc_limits(changed):
-            ctx.error(None, limit.where, limit.message)
-        ctx.raise_if_errors()
-        return changed
+        return _within_limits(dataclasses.replace(self, **new), ctx)
 
     def with_params(self, **subsystems: Mapping[str, Any]) -> Model:
         """A copy with some subsystems' parameters changed and re-validated.
@@ -267,7 +261,7 @@ class Model:
         resolve_task(self.task, {s.name: s.type_info for s in specs}, None, ctx,
                      params={s.name: s.params for s in specs})
         ctx.raise_if_errors()
-        return dataclasses.replace(self, subsystems=tuple(specs))
+        return _within_limits(dataclasses.replace(self, subsystems=tuple(specs)), ctx)
 
     # ---------------------------------------------------------------------------------- export
 
@@ -305,6 +299,16 @@ def _section_data(value: Any) -> dict[str, Any]:
     if isinstance(value, dict):
         return {k: dataclasses.asdict(v) for k, v in value.items()}
     return dataclasses.asdict(value)
+
+
+def _within_limits(changed: Model, ctx: Context) -> Model:
+    """``changed`` if the VDC solver can run it, else every limit it crosses as a located error."""
+    from vdcgraph.graph.limits import vdc_limits
+
+    for limit in vdc_limits(changed):
+        ctx.error(None, limit.where, limit.message)
+    ctx.raise_if_errors()
+    return changed
 
 
 def _merge(base: dict[str, Any], change: Mapping[str, Any]) -> dict[str, Any]:
