@@ -219,13 +219,49 @@ class Model:
             new["task"] = resolve_task(task, types, None, ctx,
                                        params={s.name: s.params for s in self.subsystems})
         ctx.raise_if_errors()
-        changed = dataclasses.replace(self, **new)
-        from vdcgraph.graph.limits import vdc_limits
+        return _within_limits(dataclasses.replace(self, **new), ctx)
 
-        for limit in vdc_limits(changed):
-            ctx.error(None, limit.where, limit.message)
+    def with_params(self, **subsystems: Mapping[str, Any]) -> Model:
+        """A copy with some subsystems' parameters changed and re-validated.
+
+        Each keyword is a subsystem name and a mapping merged into its parameters
+        (``link={"EI": 250.0}``), checked by the subsystem type's spec as if it had been written in the
+        file. Parameters that change the ports (a rigid body's ``tips``) cannot be changed this way: the
+        tree would change.
+
+        Raises
+        ------
+        ConfigError
+            For an unknown subsystem or parameter, or any invalid value (located at ``<override>``).
+        """
+        from vdcgraph.description.schema import did_you_mean
+
+        ctx = Context("<override>")
+        specs = list(self.subsystems)
+        for name, change in subsystems.items():
+            if name not in self._by_name:
+                ctx.error(None, name, f"is not a subsystem{did_you_mean(name, self._by_name)} "
+                                      f"(subsystems: {', '.join(self._by_name)})")
+                continue
+            s = specs[self._by_name[name]]
+            spec = s.type_info.spec
+            # Only the declared fields go back through the spec (a params dataclass may hold fixed extras).
+            data = {k: v for k, v in _merge(dataclasses.asdict(s.params), change).items()
+                    if k in spec.fields or k not in dataclasses.asdict(s.params)}
+            params = spec.convert(from_python(data), f"subsystems.{name}", ctx)
+            if params is INVALID:
+                continue
+            if tuple(p.name for p in s.type_info.tips(params)) != s.tip_ports:
+                ctx.error(None, f"subsystems.{name}", "cannot change its ports in an override "
+                                                       "(the tree would change)")
+                continue
+            specs[s.index] = dataclasses.replace(s, params=params)
         ctx.raise_if_errors()
-        return changed
+        # The task may refer to a parameter (a trajectory for a joint that is now locked).
+        resolve_task(self.task, {s.name: s.type_info for s in specs}, None, ctx,
+                     params={s.name: s.params for s in specs})
+        ctx.raise_if_errors()
+        return _within_limits(dataclasses.replace(self, subsystems=tuple(specs)), ctx)
 
     # ---------------------------------------------------------------------------------- export
 
@@ -263,6 +299,16 @@ def _section_data(value: Any) -> dict[str, Any]:
     if isinstance(value, dict):
         return {k: dataclasses.asdict(v) for k, v in value.items()}
     return dataclasses.asdict(value)
+
+
+def _within_limits(changed: Model, ctx: Context) -> Model:
+    """``changed`` if the VDC solver can run it, else every limit it crosses as a located error."""
+    from vdcgraph.graph.limits import vdc_limits
+
+    for limit in vdc_limits(changed):
+        ctx.error(None, limit.where, limit.message)
+    ctx.raise_if_errors()
+    return changed
 
 
 def _merge(base: dict[str, Any], change: Mapping[str, Any]) -> dict[str, Any]:
