@@ -13,8 +13,8 @@ import numpy as np
 import pytest
 
 import vdcgraph
-from vdcgraph.analysis.stability import stability
 from tests.conftest import DATA, ROBOTS
+from vdcgraph.analysis.stability import stability
 
 REFERENCE = json.loads((DATA / "one_path_reference.json").read_text())
 

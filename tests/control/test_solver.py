@@ -6,11 +6,11 @@ import numpy as np
 import pytest
 
 import vdcgraph
+from tests.oracle.single_link import build_single_link
 from vdcgraph.analysis.stability import stability
 from vdcgraph.control import build_controller
 from vdcgraph.control.solver import build_graph_solver
 from vdcgraph.plant import build_plant
-from tests.oracle.single_link import build_single_link
 
 
 def _drive(ctrl, meas, ref):

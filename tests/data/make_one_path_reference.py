@@ -1,7 +1,12 @@
 """Reference values of every bundled robot taken before the one-path change (issue 11)."""
-import json, numpy as np, vdcgraph
-from vdcgraph.analysis.stability import stability
+import json
 from pathlib import Path
+
+import numpy as np
+
+import vdcgraph
+from vdcgraph.analysis.stability import stability
+
 out = {}
 for p in sorted(Path("robots").glob("*.yaml")):
     m = vdcgraph.load_robot(p)

@@ -3,7 +3,6 @@ bodies, mirrored links, and the scale case (issue 5; docs/theory.md sections 4 a
 
 from __future__ import annotations
 
-
 import numpy as np
 import pytest
 

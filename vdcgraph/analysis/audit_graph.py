@@ -43,7 +43,6 @@ import scipy.linalg
 import scipy.signal
 from numpy.typing import NDArray
 
-
 __all__ = ["GraphFlows", "GraphRecorder", "compute_graph_flows", "is_graph_controller", "solver_rows"]
 
 Array = NDArray[np.float64]
