@@ -44,6 +44,7 @@ __all__ = [
     "Hold",
     "Lowpass",
     "NoiseConfig",
+    "PLANT_MODELS",
     "OpenLoopControllerConfig",
     "PlantConfig",
     "RestToRest",
@@ -381,6 +382,9 @@ CONTROLLER = Tagged(
 # --------------------------------------------------------------------------------- plant, sensors, sim
 
 
+PLANT_MODELS = ("small_motion", "large_motion")
+
+
 @dataclass(frozen=True, kw_only=True)
 class PlantConfig:
     """The simulated plant (docs/theory.md section 5).
@@ -399,6 +403,18 @@ class PlantConfig:
         Plant EI = EI_scale * the controller's EI, > 0. Default 1.
     rho_scale : float
         Plant rho = rho_scale * the controller's rho, > 0. Default 1.
+    model : {"small_motion", "large_motion"}
+        ``small_motion``: linear in the deflection and in the rigid motion about the straight robot (modal,
+        exact zero-order hold). ``large_motion``: floating frame of reference, joints and frames turning
+        through any angle (:mod:`vdcgraph.plant.large_motion`). Default ``"small_motion"``.
+    link_modes : int or "all"
+        Large motion only: clamped-free modes of each link's mesh kept as its elastic coordinates, >= 1,
+        or ``"all"`` (2 * elements). Default 8.
+    substeps : int
+        Large motion only: implicit-midpoint steps per control period, >= 1. Default 4.
+    centrifugal_stiffening : bool
+        Large motion only: the spin's axial force N(x) = rho omega^2 (l^2 - x^2)/2 stiffens each link.
+        Default true.
     """
 
     elements: int = param("int", default=20, ge=1, doc="beam elements per flexible link")
@@ -407,6 +423,11 @@ class PlantConfig:
     zeta: float = param("float", default=0.0, ge=0, doc="modal damping ratio")
     EI_scale: float = param("float", default=1.0, gt=0, doc="plant EI / model EI")
     rho_scale: float = param("float", default=1.0, gt=0, doc="plant rho / model rho")
+    model: str = param("str", default="small_motion", choices=PLANT_MODELS, doc="plant formulation")
+    link_modes: int | str = param(OneOf(Text(("all",)), Integer(ge=1)), default=8,
+                                  doc="large motion: clamped-free modes per link")
+    substeps: int = param("int", default=4, ge=1, doc="large motion: implicit-midpoint steps per period")
+    centrifugal_stiffening: bool = param("bool", default=True, doc="large motion: spin stiffens the links")
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -518,8 +539,16 @@ SECTION_CLASSES: dict[str, Any] = {
 
 
 def check_sections(sections: dict[str, Any], nodes: dict[str, YNode | None], ctx: Context) -> None:
-    """Rules across sections: every filter cutoff below the Nyquist frequency 1 / (2 dt)."""
-    sim, ctrl = sections.get("simulation"), sections.get("controller")
+    """Rules across sections: every filter cutoff below the Nyquist frequency 1 / (2 dt); the large-motion
+    plant with an open-loop driver only."""
+    sim, ctrl, plant = sections.get("simulation"), sections.get("controller"), sections.get("plant")
+    if (isinstance(plant, PlantConfig) and plant.model == "large_motion"
+            and isinstance(ctrl, VdcControllerConfig)):
+        pnode = nodes.get("plant")
+        where = pnode.items.get("model", pnode) if isinstance(pnode, YMap) else pnode
+        ctx.error(where, "plant.model",
+                  "'large_motion' runs in open loop only for now: the VDC law for frames that turn is not "
+                  "written yet (got controller type 'vdc'); use controller: {type: open_loop}")
     if sim is INVALID or ctrl is INVALID or sim is None or not isinstance(ctrl, VdcControllerConfig):
         return
     nyquist = 0.5 / sim.dt

@@ -17,6 +17,14 @@ Sensors, in this order:
 Exception kept for backward compatibility: a robot with exactly one flexible link and no joints or rigid
 bodies uses the bare names ``y0, yp0, yl, ypl``.
 
+With ``plant: {model: large_motion}`` the plant measures instead
+(:func:`large_motion_sensor_signals`): the link signals above in each link's *body* frame (its tangent frame
+at the base, so y(0) = y'(0) = 0 by construction and y(l), y'(l) are the tip deflection and slope);
+``<joint>.q, <joint>.qd`` [rad, rad/s]; the base's pose and twist ``<base>.x, .y, .phi, .vx, .vy, .omega``
+(position of its port [m] and angle [rad] in the fixed frame, velocity [m/s] in the base frame, angular
+rate [rad/s]); the same six for every rigid body at its port B (``theta`` for the angle); and the pose of
+every end effector ``<ee>.x, .y, .angle`` (tip position [m] and tangent angle [rad], fixed frame).
+
 Inputs, in this order:
 
 1. the base: ``free`` -> ``f_B`` [N], ``m_B`` [N m]; ``pivot`` -> ``m_B``; ``clamped`` -> none
@@ -32,14 +40,18 @@ from __future__ import annotations
 from dataclasses import dataclass
 from typing import Any
 
-__all__ = ["LINK_SENSORS", "Signal", "input_names", "input_signals", "sensor_index", "sensor_names",
-           "sensor_signals"]
+__all__ = ["LINK_SENSORS", "Signal", "input_names", "input_signals", "large_motion_sensor_signals",
+           "sensor_index", "sensor_names", "sensor_signals"]
 
 LINK_SENSORS = ("y0", "yp0", "yl", "ypl")
 """Per-link measured quantities, in order: y(0), y'(0), y(l), y'(l) (local frame)."""
 
 _UNITS = {"y0": "m", "yp0": "rad", "yl": "m", "ypl": "rad", "q": "rad", "w": "m", "theta": "rad",
-          "f_B": "N", "m_B": "N m", "tau": "N m", "f": "N", "m": "N m"}
+          "f_B": "N", "m_B": "N m", "tau": "N m", "f": "N", "m": "N m", "qd": "rad/s", "x": "m", "y": "m",
+          "phi": "rad", "vx": "m/s", "vy": "m/s", "omega": "rad/s", "angle": "rad"}
+_POSE_TWIST = ("x", "y", "phi", "vx", "vy", "omega")
+_BODY_POSE_TWIST = ("x", "y", "theta", "vx", "vy", "omega")
+_TIP_POSE = ("x", "y", "angle")
 
 
 @dataclass(frozen=True)
@@ -86,6 +98,31 @@ def sensor_signals(model: Any) -> tuple[Signal, ...]:
         out.append(Signal(f"{s.name}.q", s.index, "q", "rad"))
     for s in bodies:
         for q in ("w", "theta"):
+            out.append(Signal(f"{s.name}.{q}", s.index, q, _UNITS[q]))
+    return tuple(out)
+
+
+def large_motion_sensor_signals(model: Any) -> tuple[Signal, ...]:
+    """The measured signals of ``model`` under the large-motion plant, in order (see the module notes)."""
+    links = _ordered(model, "flexible_link")
+    joints = [j for j in _ordered(model, "revolute_joint") if _unlocked(j)]
+    bodies = _ordered(model, "rigid_body")
+    bare = len(links) == 1 and not joints and not bodies
+    out: list[Signal] = []
+    for s in links:
+        for q in LINK_SENSORS:
+            out.append(Signal(q if bare else f"{s.name}.{q}", s.index, q, _UNITS[q]))
+    for s in joints:
+        for q in ("q", "qd"):
+            out.append(Signal(f"{s.name}.{q}", s.index, q, _UNITS[q]))
+    root = model.subsystems[model.root]
+    for q in _POSE_TWIST:
+        out.append(Signal(f"{root.name}.{q}", root.index, q, _UNITS[q]))
+    for s in bodies:
+        for q in _BODY_POSE_TWIST:
+            out.append(Signal(f"{s.name}.{q}", s.index, q, _UNITS[q]))
+    for s in _ordered(model, "end_effector"):
+        for q in _TIP_POSE:
             out.append(Signal(f"{s.name}.{q}", s.index, q, _UNITS[q]))
     return tuple(out)
 

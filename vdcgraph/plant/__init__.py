@@ -19,9 +19,10 @@ from numpy.typing import NDArray
 
 from vdcgraph.fem.hermite import field_matrix
 from vdcgraph.plant.assembly import Assembly, LinkMesh, assemble
+from vdcgraph.plant.large_motion import LargeMotionPlant, build_large_motion_plant
 from vdcgraph.plant.modal import ZOH, Modes, modes, zoh
 
-__all__ = ["Plant", "build_plant", "natural_frequencies", "Assembly", "LinkMesh"]
+__all__ = ["Plant", "LargeMotionPlant", "build_plant", "natural_frequencies", "Assembly", "LinkMesh"]
 
 
 @dataclass(frozen=True)
@@ -140,17 +141,21 @@ def natural_frequencies(model: Any) -> tuple[NDArray[np.float64], int]:
     return m.omega, m.n_rigid
 
 
-def build_plant(model: Any, dt: float | None = None) -> Plant:
-    """Compile the plant of a robot model.
+def build_plant(model: Any, dt: float | None = None) -> Plant | LargeMotionPlant:
+    """Compile the plant of a robot model (the formulation ``model.plant.model`` names).
 
     Parameters
     ----------
     model : vdcgraph.graph.Model
-        Compiled robot; ``model.plant`` gives elements, ``flexible_modes`` (``"all"`` or K), ``zeta``.
+        Compiled robot; ``model.plant`` gives elements, ``flexible_modes`` (``"all"`` or K), ``zeta``, and
+        the formulation ``model``: ``small_motion`` (this module's :class:`Plant`) or ``large_motion``
+        (:class:`~vdcgraph.plant.large_motion.LargeMotionPlant`).
     dt : float, optional
         Hold period [s]; default ``model.simulation.dt``.
     """
     cfg = model.plant
+    if getattr(cfg, "model", "small_motion") == "large_motion":
+        return build_large_motion_plant(model, dt)
     dt = float(model.simulation.dt if dt is None else dt)
     asm = assemble(model)
     m = _full_modes(asm)

@@ -1,0 +1,650 @@
+"""The large-motion plant: planar floating frame of reference over the robot graph.
+
+Every flexible link has a body frame at its base port: origin o, angle phi of any size. Its deflection in
+that frame is small, w(x, t) = Psi(x) eta(t), expanded in the link's clamped-free modes, so
+w(0) = w'(0) = 0: the frame is the beam's *tangent* frame at its base (the "clamped" frame; the frame
+angle is the cross-section angle at the base). A material point sits at
+
+    p(x) = o + R(phi) S [x, w(x)]^T,        S = diag(orientation, 1)
+
+and the kinetic energy is that of its true velocity, T = 1/2 int rho |p_t|^2 dx, exactly (no small-angle
+approximation of the rigid motion). The strain energy is 1/2 int EI w''^2 dx = 1/2 eta^T diag(omega^2) eta.
+With ``centrifugal_stiffening`` the kinetic energy also carries the foreshortening of the deflected beam
+under its own spin, -1/2 omega^2 eta^T G eta (G: the geometric stiffness of the axial force
+N(x) = rho omega^2 (l^2 - x^2)/2; see :mod:`vdcgraph.fem.floating_frame`), which stiffens the link as it
+spins and keeps the energy exact. Axial loads from frame translation or from downstream bodies are not
+included in N(x).
+
+Frames follow the graph from the base to the tips:
+
+- the base's port is at the origin (``clamped``), turns about it (``pivot``: angle phi_0), or moves freely
+  in the plane (``free``: x_0, y_0, phi_0);
+- a link's tip port is at o + R S [l, w(l)], angle phi + orientation * w'(l);
+- a revolute joint adds its angle q (any size) to the angle; its motor torque is the generalized force on q
+  (equal and opposite moments on the two sides); a locked joint is a rigid cut;
+- a rigid body (mass m, centre of mass c, inertia J_B about B, all along its own x axis) moves rigidly
+  with its port B, its tips at B + R [s_i, 0].
+
+The generalized coordinates are the base's freedoms, each link's modal amplitudes and each unlocked
+joint's angle; every frame angle is a *linear* function of them. The equations of motion follow from
+d'Alembert's principle in each body's frame: M(q) q_tt = B(q) u - K q - D q_t - h(q, q_t), with h the
+centrifugal and Coriolis terms. Modal damping 2 zeta omega on every elastic coordinate.
+
+Integration: the implicit midpoint rule with ``substeps`` equal steps per control period, the input held
+(zero-order hold), solved by a simplified Newton iteration whose matrix M + h/2 D + h^2/4 K is exact for
+the linear elastic part; iterated to a relative tolerance of 1e-12. It is second order, A-stable (the stiff
+high modes stay bounded), and conserves the energy of the linear part exactly.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+from numpy.typing import NDArray
+
+from vdcgraph.fem.floating_frame import ClampedModes, clamped_modes
+from vdcgraph.graph.signals import input_signals, large_motion_sensor_signals
+
+__all__ = ["LargeMotionPlant", "build_large_motion_plant"]
+
+_NEWTON_TOL = 1e-10
+_NEWTON_MAX = 50
+
+
+@dataclass(frozen=True)
+class _Link:
+    sub: int
+    name: str
+    port_in: int
+    port_out: int
+    cols: NDArray[np.intp]  # its modal coordinates in q
+    sign: float  # orientation
+    modes: ClampedModes
+    rho: float
+    Sx: float  # int rho x dx
+    Jx: float  # int rho x^2 dx
+    c0: int = 0  # cols == range(c0, c1)
+    c1: int = 0
+    alpha_row: NDArray[np.float64] = field(default_factory=lambda: np.zeros(0))  # orientation * angle row of B
+    Mre: NDArray[np.float64] = field(default_factory=lambda: np.zeros((3, 0)))  # [0; s; xs]
+    proj: NDArray[np.float64] = field(default_factory=lambda: np.zeros((0, 2)))  # columns s, Psi(l)
+    tip_read: bool = True  # whether anything reads its tip port's Jacobian (a child or an input)
+
+
+@dataclass(frozen=True)
+class _Body:
+    sub: int
+    name: str
+    port_in: int
+    ports_out: tuple[tuple[int, float], ...]  # (port index, offset s along the body's x)
+    Mb: NDArray[np.float64]  # 3x3 body-frame mass matrix of (v_x, v_y, omega)
+    mc: float  # m * com
+
+
+@dataclass(frozen=True)
+class _Joint:
+    sub: int
+    name: str
+    port_in: int
+    port_out: int
+    col: int  # -1 when locked
+
+
+@dataclass
+class _Frames:
+    """Pose, velocity and (optionally) Jacobians of every port at one (q, v)."""
+
+    o: NDArray[np.float64]  # (n_ports, 2)
+    phi: NDArray[np.float64]  # (n_ports,)
+    ot: NDArray[np.float64]  # (n_ports, 2)
+    omega: NDArray[np.float64]  # (n_ports,)
+
+
+@dataclass(frozen=True, eq=False)
+class LargeMotionPlant:
+    """Compiled large-motion plant (see the module notes for the formulation).
+
+    The state is one flat array ``x = [q, q_t]`` of the generalized coordinates (names in
+    :attr:`coordinate_names`) and their rates; ``initial_state()`` is the straight robot at rest.
+
+    Attributes
+    ----------
+    dt : float
+        Control (zero-order-hold) period [s].
+    substeps : int
+        Implicit-midpoint steps per period.
+    centrifugal_stiffening : bool
+        Whether the spin's axial force stiffens the links.
+    coordinate_names : tuple of str
+        ``<base>.x, <base>.y, <base>.phi`` (those the base has), ``<link>.eta<i>`` (modal amplitudes
+        [kg^(1/2) m]), ``<joint>.q`` [rad], in graph order.
+    sensor_names, input_names : tuple of str
+        See :func:`vdcgraph.graph.signals.large_motion_sensor_signals` and
+        :func:`vdcgraph.graph.signals.input_signals`.
+    omega, zeta : ndarray
+        Per elastic coordinate: its clamped-free natural frequency [rad/s] and damping ratio [-].
+    assembly : Assembly
+        The small-motion assembly of the same robot (its linearization about the straight configuration);
+        kept for what reads link lengths and meshes.
+    """
+
+    dt: float
+    substeps: int
+    centrifugal_stiffening: bool
+    coordinate_names: tuple[str, ...]
+    sensor_names: tuple[str, ...]
+    input_names: tuple[str, ...]
+    omega: NDArray[np.float64]
+    zeta: NDArray[np.float64]
+    assembly: Any
+    model_name: str = "large_motion"
+    _n: int = 0
+    _n_ports: int = 0
+    _root: tuple[int, int, int, int] = (0, -1, -1, -1)  # port, col x, col y, col phi
+    _ops: tuple[Any, ...] = ()
+    _links: tuple[_Link, ...] = ()
+    _bodies: tuple[_Body, ...] = ()
+    _joints: tuple[_Joint, ...] = ()
+    _a: NDArray[np.float64] = field(default_factory=lambda: np.zeros((0, 0)))  # (n_ports, n) angle rows
+    _K: NDArray[np.float64] = field(default_factory=lambda: np.zeros(0))  # diagonal stiffness
+    _D: NDArray[np.float64] = field(default_factory=lambda: np.zeros(0))  # diagonal damping
+    _inputs: tuple[tuple[str, int, int], ...] = ()  # (kind, port or col, -) per input
+    _sensors: tuple[tuple[str, Any], ...] = ()
+    _M_const: NDArray[np.float64] = field(default_factory=lambda: np.zeros((0, 0)))  # identity on modal coords
+    _ws_A: NDArray[np.float64] = field(default_factory=lambda: np.zeros((0, 2, 0)))  # workspace
+    _ws_ca: NDArray[np.float64] = field(default_factory=lambda: np.zeros((4, 0)))  # workspace
+
+    # ------------------------------------------------------------------------------------------ sizes
+
+    @property
+    def n_coordinates(self) -> int:
+        return self._n
+
+    @property
+    def n_state(self) -> int:
+        return 2 * self._n
+
+    def index(self, name: str) -> int:
+        """Position of the generalized coordinate ``name`` in q (its rate is at ``n_coordinates + i``)."""
+        try:
+            return self.coordinate_names.index(name)
+        except ValueError:
+            raise KeyError(f"no coordinate {name!r} (coordinates: {', '.join(self.coordinate_names)})") from None
+
+    def initial_state(self) -> NDArray[np.float64]:
+        """Straight along +x, undeformed, at rest."""
+        return np.zeros(self.n_state)
+
+    # ------------------------------------------------------------------------------------- kinematics
+
+    def _frames(self, q: NDArray[np.float64], v: NDArray[np.float64]) -> _Frames:
+        npt = self._n_ports
+        o = np.zeros((npt, 2))
+        ot = np.zeros((npt, 2))
+        phi = self._a @ q
+        omega = self._a @ v
+        port, cx, cy, _ = self._root
+        if cx >= 0:
+            o[port] = q[cx], q[cy]
+            ot[port] = v[cx], v[cy]
+        for op in self._ops:
+            kind, obj = op
+            if kind == "link":
+                L: _Link = obj
+                p = L.port_in
+                c, s = math.cos(phi[p]), math.sin(phi[p])
+                eta, etat = q[L.cols], v[L.cols]
+                r0, r1 = L.sign * L.modes.length, float(L.modes.tip @ eta)
+                wt = float(L.modes.tip @ etat)
+                Rr = np.array([c * r0 - s * r1, s * r0 + c * r1])
+                o[L.port_out] = o[p] + Rr
+                ot[L.port_out] = ot[p] + omega[p] * np.array([-Rr[1], Rr[0]]) + wt * np.array([-s, c])
+            elif kind == "joint":
+                J: _Joint = obj
+                o[J.port_out] = o[J.port_in]
+                ot[J.port_out] = ot[J.port_in]
+            else:
+                B: _Body = obj
+                p = B.port_in
+                c, s = math.cos(phi[p]), math.sin(phi[p])
+                for pt, off in B.ports_out:
+                    Rr = np.array([c * off, s * off])
+                    o[pt] = o[p] + Rr
+                    ot[pt] = ot[p] + omega[p] * np.array([-Rr[1], Rr[0]])
+        return _Frames(o=o, phi=phi, ot=ot, omega=omega)
+
+    # ---------------------------------------------------------------------------------------- dynamics
+
+    def dynamics(self, q: NDArray[np.float64], v: NDArray[np.float64]
+                 ) -> tuple[NDArray[np.float64], NDArray[np.float64], NDArray[np.float64]]:
+        """Mass matrix, velocity terms and input matrix at ``(q, v)``.
+
+        Returns
+        -------
+        M : ndarray, shape (n, n)
+            Generalized mass matrix M(q) (kinetic energy 1/2 v^T M v) [kg, kg m, kg m^2].
+        h : ndarray, shape (n,)
+            Centrifugal and Coriolis generalized forces (on the left-hand side).
+        B : ndarray, shape (n, n_inputs)
+            Generalized forces of unit inputs.
+
+        Notes
+        -----
+        Each body contributes ``J^T (M_b (J q_tt + c) + h_b)`` with J its body-frame Jacobian: the rows of
+        its frame's origin acceleration in its own axes, of its angular acceleration and of its modal
+        accelerations. The 2-vectors of the recursion are plain floats and the constant parts (angle
+        rows, modal blocks) are precomputed: the cost is dominated by numpy's per-call overhead, so the
+        code keeps the number of array operations small.
+        """
+        n = self._n
+        A = self._ws_A  # d o / d q of every port, (n_ports, 2, n); rows set before they are read
+        cax = self._ws_ca[0]
+        cay = self._ws_ca[1]
+        ox = self._ws_ca[2]
+        oy = self._ws_ca[3]
+        a = self._a
+        phi = a @ q
+        omega = a @ v
+        port, cx, cy, _ = self._root
+        A[port] = 0.0
+        cax[port] = cay[port] = 0.0
+        ox[port] = oy[port] = 0.0
+        if cx >= 0:
+            A[port, 0, cx] = 1.0
+            A[port, 1, cy] = 1.0
+            ox[port], oy[port] = q[cx], q[cy]
+        M = self._M_const.copy()
+        h = np.zeros(n)
+        cf = self.centrifugal_stiffening
+        qv = np.vstack((q, v))
+        for kind, obj in self._ops:
+            if kind == "link":
+                L: _Link = obj
+                p = L.port_in
+                c, s = math.cos(phi[p]), math.sin(phi[p])
+                sg = L.sign
+                w = omega[p]
+                wl = sg * w  # angular velocity seen in the link's own (possibly mirrored) axes
+                md = L.modes
+                c0, c1 = L.c0, L.c1
+                ev = qv[:, c0:c1]  # (eta, eta_t)
+                Ap = A[p]
+                # Rows of the frame's origin acceleration in the link's axes, and of its angular one.
+                Jr = np.empty((3, n))
+                np.dot(np.array([[sg * c, sg * s], [-s, c]]), Ap, out=Jr[0:2])
+                Jr[2] = L.alpha_row
+                cbx = sg * (c * cax[p] + s * cay[p])
+                cby = -s * cax[p] + c * cay[p]
+                (Sw, r1), (Swt, wt) = (ev @ L.proj).tolist()  # int rho w, w(l) and their rates
+                if cf:
+                    Geta = md.G @ ev[0]
+                    dvec = Geta - ev[0]
+                    (ee, eet) = (ev @ (ev[0] - Geta)).tolist()
+                else:
+                    dvec = -ev[0]
+                    (ee, eet) = (ev @ ev[0]).tolist()
+                # ee = eta.eta (- eta.G.eta): the deflection's share of the inertia about the frame origin.
+                m, Sx = md.mass, L.Sx
+                Mrr = np.array([[m, 0.0, -Sw], [0.0, m, Sx], [-Sw, Sx, L.Jx + ee]])
+                M += Jr.T @ (Mrr @ Jr)
+                X = Jr.T @ L.Mre  # coupling of the frame rows with the modal accelerations
+                M[:, c0:c1] += X
+                M[c0:c1, :] += X.T
+                hr = np.array([m * cbx - wl * wl * Sx - 2.0 * wl * Swt,
+                               m * cby - wl * wl * Sw,
+                               -Sw * cbx + Sx * cby + 2.0 * wl * eet])
+                h += hr @ Jr
+                h[c0:c1] += (wl * wl) * dvec + cby * md.s
+                # Tip port: o + R S [l, w(l)], its Jacobian and its acceleration bias.
+                r0 = sg * md.length
+                Rx, Ry = c * r0 - s * r1, s * r0 + c * r1
+                t = L.port_out
+                ox[t], oy[t] = ox[p] + Rx, oy[p] + Ry
+                if L.tip_read:
+                    At = A[t]
+                    np.multiply(np.array([[-Ry], [Rx]]), a[p], out=At)
+                    At += Ap
+                    At[:, c0:c1] += np.array([[-s], [c]]) * md.tip
+                    cax[t] = cax[p] - w * w * Rx - 2.0 * w * wt * c
+                    cay[t] = cay[p] - w * w * Ry - 2.0 * w * wt * s
+            elif kind == "joint":
+                Jt: _Joint = obj
+                A[Jt.port_out] = A[Jt.port_in]
+                cax[Jt.port_out], cay[Jt.port_out] = cax[Jt.port_in], cay[Jt.port_in]
+                ox[Jt.port_out], oy[Jt.port_out] = ox[Jt.port_in], oy[Jt.port_in]
+            else:
+                Bd: _Body = obj
+                p = Bd.port_in
+                c, s = math.cos(phi[p]), math.sin(phi[p])
+                w = omega[p]
+                Jr = np.empty((3, n))
+                np.dot(np.array([[c, s], [-s, c]]), A[p], out=Jr[0:2])
+                Jr[2] = a[p]
+                cbx = c * cax[p] + s * cay[p]
+                cby = -s * cax[p] + c * cay[p]
+                Mb = Bd.Mb
+                M += Jr.T @ (Mb @ Jr)
+                h += (Mb @ np.array([cbx, cby, 0.0]) + np.array([-w * w * Bd.mc, 0.0, 0.0])) @ Jr
+                for pt, off in Bd.ports_out:
+                    Rx, Ry = c * off, s * off
+                    ox[pt], oy[pt] = ox[p] + Rx, oy[p] + Ry
+                    np.outer((-Ry, Rx), a[p], out=A[pt])
+                    A[pt] += A[p]
+                    cax[pt] = cax[p] - w * w * Rx
+                    cay[pt] = cay[p] - w * w * Ry
+        Bm = np.zeros((n, len(self._inputs)))
+        for j, (kind, where) in enumerate(self._inputs):
+            if kind == "col":
+                Bm[where, j] = 1.0
+            elif kind == "moment":
+                Bm[:, j] = a[where]
+            else:  # lateral force at a port, along the port frame's y axis
+                c, s = math.cos(phi[where]), math.sin(phi[where])
+                Bm[:, j] = c * A[where, 1] - s * A[where, 0]
+        return M, h, Bm
+
+    def _forces(self, q: NDArray[np.float64], v: NDArray[np.float64], u: NDArray[np.float64]
+                ) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+        M, h, Bm = self.dynamics(q, v)
+        return M, Bm @ u - self._K * q - self._D * v - h
+
+    def acceleration(self, x: NDArray[np.float64], u: NDArray[np.float64]) -> NDArray[np.float64]:
+        """q_tt at state ``x`` under input ``u`` (for checks; the step does not use it)."""
+        n = self._n
+        M, F = self._forces(x[:n], x[n:], u)
+        return np.linalg.solve(M, F)
+
+    # ------------------------------------------------------------------------------------ integration
+
+    def step(self, x: NDArray[np.float64], u: NDArray[np.float64]) -> None:
+        """Advance ``x`` in place by one control period with ``u`` held (implicit midpoint substeps).
+
+        Each substep solves ``M(q_m) (v1 - v0) = h F(q_m, v_m, u)`` at the midpoint ``q_m = q0 + h/4 (v0 + v1)``,
+        ``v_m = (v0 + v1)/2`` by a simplified Newton iteration with the matrix ``M + h/2 D + h^2/4 K``
+        factored once per control period (M at its start): the neglected terms (the change of M over the
+        period and the derivatives of the velocity terms) are O(h) small, so the iteration contracts fast.
+        Its starting value is exact for the linear elastic part. It stops when the correction still to come
+        (the last one times the observed contraction factor) is below ``1e-10 (1 + max|v|)``.
+        """
+        n = self._n
+        hs = self.dt / self.substeps
+        q0 = x[:n].copy()
+        v0 = x[n:].copy()
+        M, F = self._forces(q0, v0, u)
+        W = M.copy()
+        W[np.diag_indices(n)] += 0.5 * hs * self._D + 0.25 * hs * hs * self._K
+        Winv = np.linalg.inv(W)
+        K, D = self._K, self._D
+        qf, vf = q0, v0  # where F was last evaluated
+        for _ in range(self.substeps):
+            # Predictor: F carried linearly from where it was evaluated to (q0, v0), then the midpoint rule
+            # of the linear elastic part solved exactly (so the stiff modes start right).
+            F0 = F - K * (q0 - qf) - D * (v0 - vf)
+            v1 = v0 + Winv @ (hs * F0 - 0.5 * hs * hs * (K * v0))
+            prev = math.inf
+            for _it in range(_NEWTON_MAX):
+                vm = 0.5 * (v0 + v1)
+                qf, vf = q0 + 0.5 * hs * vm, vm
+                M, F = self._forces(qf, vf, u)
+                dv = Winv @ (M @ (v1 - v0) - hs * F)
+                v1 -= dv
+                d = float(np.abs(dv).max())
+                # The iteration contracts linearly: d^2 / prev estimates the correction still to come.
+                if (d if prev == math.inf else min(d, d * d / prev)) <= _NEWTON_TOL * (1.0 + float(np.abs(v1).max())):
+                    break
+                prev = d
+            else:
+                raise FloatingPointError(f"large-motion plant: the implicit step did not converge in {_NEWTON_MAX} "
+                                         "iterations (the motion is too violent for the control period; raise "
+                                         "plant.substeps)")
+            q0 = q0 + 0.5 * hs * (v0 + v1)
+            v0 = v1
+        x[:n] = q0
+        x[n:] = v0
+
+    # ------------------------------------------------------------------------------------ measurement
+
+    def measure(self, x: NDArray[np.float64]) -> NDArray[np.float64]:
+        """Sensor values in :attr:`sensor_names` order [m, rad, m/s, rad/s]."""
+        n = self._n
+        q, v = x[:n], x[n:]
+        fr = self._frames(q, v)
+        out = np.empty(len(self._sensors))
+        for i, (kind, arg) in enumerate(self._sensors):
+            if kind == "zero":
+                out[i] = 0.0
+            elif kind == "modal":  # arg: (cols, weights, from velocity?)
+                cols, wts, rate = arg
+                out[i] = float(wts @ (v[cols] if rate else q[cols]))
+            elif kind == "coord":
+                out[i] = x[arg]
+            elif kind == "px":
+                out[i] = fr.o[arg, 0]
+            elif kind == "py":
+                out[i] = fr.o[arg, 1]
+            elif kind == "phi":
+                out[i] = fr.phi[arg]
+            elif kind == "omega":
+                out[i] = fr.omega[arg]
+            elif kind in ("vx", "vy"):
+                c, s = math.cos(fr.phi[arg]), math.sin(fr.phi[arg])
+                vx, vy = fr.ot[arg]
+                out[i] = c * vx + s * vy if kind == "vx" else -s * vx + c * vy
+            else:
+                raise AssertionError(kind)
+        return out
+
+    def energy(self, x: NDArray[np.float64]) -> float:
+        """Kinetic plus strain energy [J]."""
+        n = self._n
+        q, v = x[:n], x[n:]
+        M, _, _ = self.dynamics(q, v)
+        return 0.5 * float(v @ M @ v) + 0.5 * float(q @ (self._K * q))
+
+    def link_shape(self, x: NDArray[np.float64], link: int, points: NDArray[np.float64], magnify: float = 1.0
+                   ) -> NDArray[np.float64]:
+        """Global (X, Y) of points along link ``link`` (graph order), deflection magnified [m].
+
+        Parameters
+        ----------
+        x : ndarray
+            Plant state.
+        link : int
+            Position of the link among the flexible links in graph order.
+        points : ndarray
+            Body coordinates x along the link, 0...l [m].
+        magnify : float
+            Factor on the deflection in the body frame (the rigid motion is drawn at scale).
+        """
+        n = self._n
+        L = self._links[link]
+        fr = self._frames(x[:n], x[n:])
+        w = L.modes.field(np.asarray(points, float)) @ x[:n][L.cols]
+        c, s = math.cos(fr.phi[L.port_in]), math.sin(fr.phi[L.port_in])
+        bx, by = L.sign * np.asarray(points, float), magnify * w
+        return fr.o[L.port_in] + np.stack([c * bx - s * by, s * bx + c * by], axis=1)
+
+
+# ------------------------------------------------------------------------------------------- compile
+
+
+def build_large_motion_plant(model: Any, dt: float | None = None) -> LargeMotionPlant:
+    """Compile the large-motion plant of a robot model (``plant.model: large_motion``).
+
+    Parameters
+    ----------
+    model : vdcgraph.graph.Model
+        Compiled robot; ``model.plant`` gives ``elements``, ``link_modes``, ``zeta``, ``substeps``,
+        ``centrifugal_stiffening``, ``EI_scale``, ``rho_scale``.
+    dt : float, optional
+        Hold period [s]; default ``model.simulation.dt``.
+    """
+    from vdcgraph.plant.assembly import assemble
+
+    cfg = model.plant
+    dt = float(model.simulation.dt if dt is None else dt)
+    asm = assemble(model)  # same checks as the small-motion plant (a massless hinge is refused)
+    names: list[str] = []
+    ports: dict[tuple[int, str], int] = {}
+    a_rows: list[dict[int, float]] = []  # angle of each port as {col: coeff}
+    ops: list[tuple[str, Any]] = []
+    links: list[_Link] = []
+    bodies: list[_Body] = []
+    joints: list[_Joint] = []
+    root = (0, -1, -1, -1)
+
+    def new_port(key: tuple[int, str], row: dict[int, float]) -> int:
+        ports[key] = len(a_rows)
+        a_rows.append(dict(row))
+        return ports[key]
+
+    def upstream(sub: Any) -> int:
+        cut = model.cuts[sub.base_cut]
+        return ports[(cut.upstream, cut.upstream_port)]
+
+    for idx in model.base_to_tip:
+        sub = model.subsystems[int(idx)]
+        p = sub.params
+        if sub.type == "base":
+            act = p.actuation
+            cx = cy = cphi = -1
+            if act == "free":
+                cx, cy = len(names), len(names) + 1
+                names += [f"{sub.name}.x", f"{sub.name}.y"]
+            if act in ("free", "pivot"):
+                cphi = len(names)
+                names.append(f"{sub.name}.phi")
+            row = {cphi: 1.0} if cphi >= 0 else {}
+            first = None
+            for port in sub.tip_ports:
+                pi = new_port((sub.index, port), row)
+                first = pi if first is None else first
+            root = (int(first), cx, cy, cphi)
+            continue
+        pin = upstream(sub)
+        ports[(sub.index, sub.base_port)] = pin
+        if sub.type == "flexible_link":
+            rho = float(p.rho) * cfg.rho_scale
+            EI = float(p.EI) * cfg.EI_scale
+            l = float(p.length)
+            k = 2 * int(cfg.elements) if cfg.link_modes == "all" else int(cfg.link_modes)
+            md = clamped_modes(rho, EI, l, int(cfg.elements), k)
+            cols = np.arange(len(names), len(names) + md.omega.size)
+            names += [f"{sub.name}.eta{i + 1}" for i in range(md.omega.size)]
+            sg = float(getattr(p, "orientation", 1))
+            row = dict(a_rows[pin])
+            for c, ts in zip(cols, md.tip_slope):
+                row[int(c)] = row.get(int(c), 0.0) + sg * float(ts)
+            pout = -1
+            for port in sub.tip_ports:
+                pout = new_port((sub.index, port), row)
+            L = _Link(sub=sub.index, name=sub.name, port_in=pin, port_out=pout, cols=cols, sign=sg, modes=md,
+                      rho=rho, Sx=rho * l * l / 2.0, Jx=rho * l**3 / 3.0)
+            links.append(L)
+            ops.append(("link", L))
+        elif sub.type == "revolute_joint":
+            row = dict(a_rows[pin])
+            col = -1
+            if not p.locked:
+                col = len(names)
+                names.append(f"{sub.name}.q")
+                row[col] = row.get(col, 0.0) + 1.0
+            pout = -1
+            for port in sub.tip_ports:
+                pout = new_port((sub.index, port), row)
+            Jt = _Joint(sub=sub.index, name=sub.name, port_in=pin, port_out=pout, col=col)
+            joints.append(Jt)
+            ops.append(("joint", Jt))
+        elif sub.type == "rigid_body":
+            m, com, JB = float(p.mass), float(p.com), float(p.inertia)
+            outs = tuple((new_port((sub.index, port), a_rows[pin]), float(p.offset(port))) for port in sub.tip_ports)
+            Bd = _Body(sub=sub.index, name=sub.name, port_in=pin, ports_out=outs,
+                       Mb=np.array([[m, 0.0, 0.0], [0.0, m, m * com], [0.0, m * com, JB]]), mc=m * com)
+            bodies.append(Bd)
+            ops.append(("body", Bd))
+        elif sub.type == "end_effector":
+            pass  # massless free tip: its pose is its port B's
+        else:
+            raise NotImplementedError(f"the large-motion plant has no model of subsystem type {sub.type!r}")
+
+    n = len(names)
+    a = np.zeros((len(a_rows), n))
+    for i, row in enumerate(a_rows):
+        for c, v in row.items():
+            a[i, c] += v
+    M_const = np.zeros((n, n))
+    # Ports whose Jacobian someone reads: the input port of every body and link, and every force input.
+    read_ports = {obj.port_in for kind, obj in ops} | {root[0]}
+    done = []
+    for L in links:
+        c0, c1 = int(L.cols[0]), int(L.cols[-1]) + 1
+        M_const[c0:c1, c0:c1] += np.eye(c1 - c0)  # mass-normalized modes
+        Mre = np.vstack([np.zeros(c1 - c0), L.modes.s, L.modes.xs])
+        done.append(dataclasses.replace(L, c0=c0, c1=c1, alpha_row=L.sign * a[L.port_in], Mre=Mre,
+                                        proj=np.column_stack([L.modes.s, L.modes.tip]),
+                                        tip_read=L.port_out in read_ports))
+    ops = [("link", done[[x.sub for x in links].index(obj.sub)]) if kind == "link" else (kind, obj)
+           for kind, obj in ops]
+    links = done
+    # Elastic stiffness and modal damping on the modal coordinates only.
+    Kd = np.zeros(n)
+    Dd = np.zeros(n)
+    om = np.zeros(n)
+    ze = np.zeros(n)
+    for L in links:
+        om[L.cols] = L.modes.omega
+        Kd[L.cols] = L.modes.omega**2
+        ze[L.cols] = float(cfg.zeta)
+        Dd[L.cols] = 2.0 * float(cfg.zeta) * L.modes.omega
+
+    # Inputs, in the order of vdcgraph.graph.signals.input_signals.
+    sig_in = input_signals(model)
+    inputs: list[tuple[str, int]] = []
+    for sig in sig_in:
+        sub = model.subsystems[sig.subsystem]
+        if sig.quantity == "f_B":
+            inputs.append(("force", root[0]))
+        elif sig.quantity == "m_B":
+            inputs.append(("moment", root[0]))
+        elif sig.quantity == "tau":
+            inputs.append(("col", names.index(f"{sub.name}.q")))
+        elif sig.quantity == "f":
+            inputs.append(("force", ports[(sub.index, sub.base_port)]))
+        elif sig.quantity == "m":
+            inputs.append(("moment", ports[(sub.index, sub.base_port)]))
+        else:
+            raise AssertionError(sig.quantity)
+
+    sig_out = large_motion_sensor_signals(model)
+    by_sub = {L.sub: L for L in links}
+    sensors: list[tuple[str, Any]] = []
+    for sig in sig_out:
+        sub = model.subsystems[sig.subsystem]
+        qn = sig.quantity
+        if sub.type == "flexible_link":
+            L = by_sub[sub.index]
+            if qn in ("y0", "yp0"):
+                sensors.append(("zero", None))  # the tangent frame: w(0) = w'(0) = 0 by construction
+            else:
+                sensors.append(("modal", (L.cols, L.modes.tip if qn == "yl" else L.modes.tip_slope, False)))
+        elif sub.type == "revolute_joint":
+            c = names.index(f"{sub.name}.q")
+            sensors.append(("coord", c if qn == "q" else n + c))
+        else:
+            pt = root[0] if sub.type == "base" else ports[(sub.index, sub.base_port)]
+            kind = {"x": "px", "y": "py", "phi": "phi", "theta": "phi", "angle": "phi", "vx": "vx", "vy": "vy",
+                    "omega": "omega"}[qn]
+            sensors.append((kind, pt))
+
+    return LargeMotionPlant(
+        dt=dt, substeps=int(cfg.substeps), centrifugal_stiffening=bool(cfg.centrifugal_stiffening),
+        coordinate_names=tuple(names), sensor_names=tuple(s.name for s in sig_out),
+        input_names=tuple(s.name for s in sig_in), omega=om, zeta=ze, assembly=asm,
+        _n=n, _n_ports=len(a_rows), _root=root, _ops=tuple(ops), _links=tuple(links), _bodies=tuple(bodies),
+        _joints=tuple(joints), _a=a, _K=Kd, _D=Dd, _inputs=tuple(inputs), _sensors=tuple(sensors),
+        _M_const=M_const, _ws_A=np.zeros((len(a_rows), 2, n)), _ws_ca=np.zeros((4, len(a_rows))),
+    )
