@@ -25,7 +25,16 @@ def test_validate_describe_modes(name, capsys):
     capsys.readouterr()
 
 
-@pytest.mark.parametrize("name", NAMES)
+OPEN_LOOP = {"pivot_large_openloop"}  # plant demonstrations: no controller to certify
+
+
+@pytest.mark.parametrize("name", sorted(OPEN_LOOP))
+def test_open_loop_robots_simulate(name):
+    r = vdcgraph.simulate(vdcgraph.load_robot(name), duration=0.2)
+    assert not r.diverged
+
+
+@pytest.mark.parametrize("name", [n for n in NAMES if n not in OPEN_LOOP])
 def test_certified_stable_and_simulates(name):
     model = vdcgraph.load_robot(name)
     report = stability(model)

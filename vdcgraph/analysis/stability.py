@@ -192,6 +192,13 @@ def stability(model: Any, *, top: int = 8, n_flexible: int = 3, plant: Any = Non
     from vdcgraph import control
     from vdcgraph import plant as plant_mod
 
+    if getattr(model.plant, "model", "small_motion") == "large_motion":
+        from vdcgraph.errors import ConfigError, Location
+
+        raise ConfigError("the exact stability certificate is for the linear (small-motion) plant: the "
+                          "large-motion plant is nonlinear, its loop has no one-sample matrix "
+                          "(got plant.model 'large_motion'); certify the small-motion model of the robot",
+                          Location(str(model.source_path)), "plant.model")
     t0 = time.perf_counter()
     P = plant if plant is not None else plant_mod.build_plant(model)
     C = controller if controller is not None else control.build(model)

@@ -1,4 +1,5 @@
-"""Open-loop "controller": applies given base force and moment signals, no feedback.
+"""Open-loop "controller": applies given actuator signals (base force and moment, joint torques, body
+forces and moments), no feedback.
 
 It is how the plant is validated against other simulators: the signals are sampled at the control
 instants t_k and held (zero-order hold), exactly as a digital controller would apply them.
@@ -21,8 +22,8 @@ LOG_NAMES = ("f_B", "m_B")  # the log of a free base; see OpenLoop.log_names
 def sample_signal(sig: Any, t: NDArray[np.float64]) -> NDArray[np.float64]:
     """Values of a signal spec at the times ``t`` [s].
 
-    ``constant`` (value), ``sine`` (amplitude, frequency [Hz], phase [rad], offset), ``ramp`` (a septic
-    blend from 0 to value over [start, start + duration]) or ``csv`` (file,
+    ``constant`` (value), ``sine`` (amplitude, frequency [Hz], phase [rad], offset; 0 after ``stop`` [s]
+    if given), ``ramp`` (a septic blend from 0 to value over [start, start + duration]) or ``csv`` (file,
     column, time_column: the latest sample at or before each t, held; the first before it starts).
     ``None`` is zero.
     """
@@ -33,7 +34,9 @@ def sample_signal(sig: Any, t: NDArray[np.float64]) -> NDArray[np.float64]:
     if kind == "constant":
         return np.full_like(t, float(sig.value))
     if kind == "sine":
-        return sig.offset + sig.amplitude * np.sin(2.0 * np.pi * sig.frequency * t + sig.phase)
+        out = sig.offset + sig.amplitude * np.sin(2.0 * np.pi * sig.frequency * t + sig.phase)
+        stop = getattr(sig, "stop", None)
+        return out if stop is None else np.where(t <= stop, out, 0.0)
     if kind == "ramp":
         from vdcgraph.control.trajectory import septic_jet
 
@@ -56,7 +59,7 @@ def _read_csv_columns(path: str, time_col: str, col: str) -> tuple[NDArray[np.fl
 
 @dataclass(frozen=True)
 class OpenLoop:
-    """Replays precomputed samples of the base's force and moment (those it has); stateless.
+    """Replays precomputed samples of the actuator signals, one per plant input; stateless.
 
     Attributes
     ----------
@@ -98,14 +101,30 @@ def build_open_loop(model: Any) -> OpenLoop:
     Raises
     ------
     ConfigError
-        When a signal is given for an input the base does not have (a force on a pivot or a clamp).
+        When a signal is given for an input the robot does not have (a force on a pivot or a clamp, a torque
+        of a locked joint).
     """
     from vdcgraph.errors import ConfigError, Location
-    from vdcgraph.graph.signals import input_names
+    from vdcgraph.graph.signals import input_names, input_signals
 
     cfg = model.controller
     inputs = tuple(input_names(model))
     given = {"f_B": getattr(cfg, "force", None), "m_B": getattr(cfg, "moment", None)}
+    torques = dict(getattr(cfg, "torques", {}) or {})
+    bodies = dict(getattr(cfg, "bodies", {}) or {})
+    for sig in input_signals(model):
+        owner = model.subsystems[sig.subsystem].name
+        if sig.quantity == "tau":
+            given[sig.name] = torques.pop(owner, None)
+        elif sig.quantity in ("f", "m") and owner in bodies:
+            given[sig.name] = getattr(bodies[owner], "force" if sig.quantity == "f" else "moment")
+            if sig.quantity == "m":
+                bodies.pop(owner)
+    for key, left in (("torques", torques), ("bodies", bodies)):
+        if left:  # names the loader did not check (e.g. a model changed in Python)
+            raise ConfigError(f"controller.{key} names {', '.join(left)}, which drive(s) no input of this robot "
+                              f"(its inputs: {', '.join(inputs) or 'none'})",
+                              Location(str(model.source_path)), f"controller.{key}")
     for name, key in (("f_B", "force"), ("m_B", "moment")):
         sig = given[name]
         silent = sig is None or (sig.type == "constant" and float(sig.value) == 0.0)  # the default

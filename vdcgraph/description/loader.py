@@ -16,7 +16,7 @@ from pathlib import Path
 from typing import Any
 
 from vdcgraph.description.schema import INVALID, Context, Integer, Text, did_you_mean, join_path
-from vdcgraph.description.sections import SECTION_SPECS, TaskConfig, check_sections
+from vdcgraph.description.sections import SECTION_SPECS, OpenLoopControllerConfig, TaskConfig, check_sections
 from vdcgraph.description.yaml_source import YMap, YNode, YScalar, YSeq, parse_yaml
 from vdcgraph.errors import ConfigError, Location
 
@@ -255,6 +255,11 @@ def read_description(text: str, file: str, *, source_path: str = "", data: bytes
         desc.sections["task"] = resolve_task(task, {s.name: s.type for s in desc.subsystems},
                                              desc.section_nodes.get("task"), ctx,
                                              params={s.name: s.params for s in desc.subsystems})
+    ctrl = desc.sections.get("controller")
+    if isinstance(ctrl, OpenLoopControllerConfig) and all(s.type is not None for s in desc.subsystems):
+        check_open_loop_names(ctrl, {s.name: s.type for s in desc.subsystems},
+                              {s.name: s.params for s in desc.subsystems}, desc.section_nodes.get("controller"),
+                              ctx)
     return desc, ctx
 
 
@@ -289,6 +294,27 @@ def _check_disturbance_ports(desc: RobotDescription, types: Mapping[str, Any], c
             ctx.error(where, path, f"'{name}' ({stype.name}) has no port '{port}'"
                                    f"{did_you_mean(port, list(stype.ports_of(sub.params)))} "
                                    f"(its ports: {stype.ports_text(sub.params)})")
+
+
+def check_open_loop_names(ctrl: OpenLoopControllerConfig, types: Mapping[str, Any], params: Mapping[str, Any],
+                          node: YNode | None, ctx: Context) -> None:
+    """Every name under ``controller.torques`` is an unlocked joint, under ``controller.bodies`` an actuated
+    rigid body."""
+    for key, want, ok, what in (
+        ("torques", "revolute_joint", lambda p: not getattr(p, "locked", False), "unlocked revolute joint"),
+        ("bodies", "rigid_body", lambda p: bool(getattr(p, "actuated", False)), "actuated rigid body"),
+    ):
+        sub = node.items.get(key) if isinstance(node, YMap) else None
+        fits = [n for n, t in types.items() if t.name == want and ok(params.get(n))]
+        for name in getattr(ctrl, key):
+            where = sub.key_location(name) if isinstance(sub, YMap) and name in sub.items else sub
+            path = f"controller.{key}.{name}"
+            if name not in types:
+                ctx.error(where, path, f"names no subsystem '{name}'{did_you_mean(name, list(types))} "
+                                       f"(got {name}; {what}s: {', '.join(fits) or 'none'})")
+            elif name not in fits:
+                ctx.error(where, path, f"'{name}' is not an {what} (got {_a(types[name].name)}; "
+                                       f"{what}s: {', '.join(fits) or 'none'})")
 
 
 def _read_subsystems(tree: YMap, desc: RobotDescription, ctx: Context) -> dict[str, Any]:

@@ -35,6 +35,7 @@ __all__ = [
     "STEP_REFUSAL",
     "BackwardDifferenceDamper",
     "BaseDamper",
+    "BodyInputs",
     "ConstantSignal",
     "Disturbance",
     "RampSignal",
@@ -214,7 +215,7 @@ class ConstantSignal:
 
 @dataclass(frozen=True, kw_only=True)
 class SineSignal:
-    """offset + amplitude sin(2 pi frequency t + phase).
+    """offset + amplitude sin(2 pi frequency t + phase), zero after ``stop``.
 
     Parameters
     ----------
@@ -226,6 +227,8 @@ class SineSignal:
         [rad]. Default 0.
     offset : float
         [N or N m]. Default 0.
+    stop : float or None
+        Time after which the signal is 0 [s] > 0 (a pulse, e.g. one period). Default none: forever.
     """
 
     type: Literal["sine"] = "sine"
@@ -233,6 +236,8 @@ class SineSignal:
     frequency: float = param("float", gt=0, unit="Hz", doc="frequency")
     phase: float = param("float", default=0.0, unit="rad", doc="phase")
     offset: float = param("float", default=0.0, doc="offset")
+    stop: float | None = param("float", default=None, nullable=True, gt=0, unit="s",
+                               doc="the signal is 0 after this time")
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -355,20 +360,44 @@ class VdcControllerConfig:
 
 
 @dataclass(frozen=True, kw_only=True)
-class OpenLoopControllerConfig:
-    """Prescribed base force and moment (for plant tests and identification).
+class BodyInputs:
+    """Prescribed force and moment of an actuated rigid body.
 
     Parameters
     ----------
     force : ConstantSignal, SineSignal or CsvSignal
-        f_B(t) [N]. Default zero.
+        f(t) at its port B [N]. Default zero.
     moment : ConstantSignal, SineSignal or CsvSignal
-        m_B(t) [N m]. Default zero.
+        m(t) at its port B [N m]. Default zero.
+    """
+
+    force: Signal = param(SIGNAL, default=ConstantSignal(), unit="N", doc="force f(t) at B")
+    moment: Signal = param(SIGNAL, default=ConstantSignal(), unit="N m", doc="moment m(t) at B")
+
+
+@dataclass(frozen=True, kw_only=True)
+class OpenLoopControllerConfig:
+    """Prescribed actuator signals (for plant tests and identification).
+
+    Parameters
+    ----------
+    force : ConstantSignal, SineSignal or CsvSignal
+        Base force f_B(t) [N]. Default zero.
+    moment : ConstantSignal, SineSignal or CsvSignal
+        Base moment m_B(t) [N m] (the pivot torque on a pivot). Default zero.
+    torques : dict of str to signal
+        Motor torque tau(t) [N m] of unlocked revolute joints, by joint name. Default: none (zero).
+    bodies : dict of str to BodyInputs
+        Force and moment of actuated rigid bodies, by body name. Default: none (zero).
     """
 
     type: Literal["open_loop"] = "open_loop"
     force: Signal = param(SIGNAL, default=ConstantSignal(), unit="N", doc="base force f_B(t)")
     moment: Signal = param(SIGNAL, default=ConstantSignal(), unit="N m", doc="base moment m_B(t)")
+    torques: dict = param(MappingOf(SIGNAL, what="joint name"), default={}, unit="N m",
+                          doc="joint motor torques tau(t) by joint name")
+    bodies: dict = param(MappingOf(Spec.from_dataclass(BodyInputs), what="rigid body name"), default={},
+                         doc="actuated rigid bodies' force f(t) and moment m(t) by body name")
 
 
 ControllerConfig = Union[VdcControllerConfig, OpenLoopControllerConfig]

@@ -126,6 +126,8 @@ def simulate(
     for i, name in enumerate(names):
         series[name] = ctrl_log[:k_end, i]
     summary = _summary(model, t, series, wall, diverged_at, why, T, dt, P.input_names, _tip_link_prefix(P))
+    if getattr(model.plant, "model", "small_motion") != "small_motion":
+        summary.update(_pose_summary(model, series))
     if noisy:
         clean = simulate(model, duration=T, plant=P, controller=C, ideal_sensors=True)  # no observer: a twin
         m = min(clean.t.size, t.size)
@@ -171,6 +173,18 @@ def _tip_link_prefix(P: Any) -> str:
     if "yl" in P.sensor_names:
         return ""
     return [n for n in P.sensor_names if n.endswith(".yl")][-1][: -len("yl")]
+
+
+def _pose_summary(model: Any, series: dict[str, np.ndarray]) -> dict[str, Any]:
+    """Large motion: the plant formulation, and each end effector's final pose and its excursion."""
+    out: dict[str, Any] = {"plant_model": model.plant.model}
+    for ee in model.of_type("end_effector"):
+        cols = [series.get(f"{ee.name}.{q}") for q in ("x", "y", "angle")]
+        if any(c is None or c.size == 0 for c in cols):
+            continue
+        out[f"final_{ee.name}_pose"] = [float(c[-1]) for c in cols]  # [m, m, rad]
+        out[f"max_{ee.name}_travel"] = float(np.hypot(cols[0] - cols[0][0], cols[1] - cols[1][0]).max())  # [m]
+    return out
 
 
 def _peak(a: np.ndarray) -> float:

@@ -1,0 +1,254 @@
+"""The large-motion plant against physics: an independent geometrically exact engine, the linear plant in
+the small-motion limit, the rigid two-link arm in the rigid limit, and conservation of energy."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+import scipy.integrate
+import scipy.linalg
+
+import vdcgraph
+from tests.conftest import DATA, ROBOTS
+from vdcgraph.errors import ConfigError
+from vdcgraph.plant import LargeMotionPlant, build_plant, natural_frequencies
+
+REFERENCE = DATA / "exudyn_large_pivot_rotation.csv"
+COLUMNS = ("t", "tau", "theta0", "xl", "yl", "thetal", "wl")
+# Reference column -> large-motion signal of robots/pivot_large_openloop.yaml.
+SIGNALS = {"theta0": "pin.phi", "xl": "tip.x", "yl": "tip.y", "thetal": "tip.angle", "wl": "yl"}
+A_PULSE, T_PULSE = 2.637034926, 2.0
+
+
+def _reference() -> dict[str, np.ndarray]:
+    data = np.loadtxt(REFERENCE, delimiter=",", skiprows=1)
+    return {c: data[:, i] for i, c in enumerate(COLUMNS)}
+
+
+def _pulse(t: np.ndarray, scale: float = 1.0) -> np.ndarray:
+    return np.where(t <= T_PULSE, scale * A_PULSE * np.sin(2 * np.pi * t / T_PULSE), 0.0)
+
+
+def _drive(plant, u: np.ndarray, x: np.ndarray | None = None) -> dict[str, np.ndarray]:
+    """Measure then step with the held input u[k] (one row per sample); the sensors by name."""
+    x = plant.initial_state() if x is None else x
+    Y = np.zeros((u.shape[0], len(plant.sensor_names)))
+    for k in range(u.shape[0]):
+        Y[k] = plant.measure(x)
+        plant.step(x, u[k])
+    return {name: Y[:, i] for i, name in enumerate(plant.sensor_names)}
+
+
+def _rel(a: np.ndarray, b: np.ndarray) -> float:
+    return float(np.abs(a - b).max() / np.abs(b).max())
+
+
+# ------------------------------------------------------------------------------------ the reference
+
+
+def test_pivot_quarter_turn_matches_exudyn_with_zoh_torque():
+    """The bundled robot as a user runs it (torque sampled every 1 ms and held) against the exact engine."""
+    ref = _reference()
+    result = vdcgraph.simulate(vdcgraph.load_robot(ROBOTS / "pivot_large_openloop.yaml"))
+    assert result.t.size == ref["t"].size and not result.diverged
+    np.testing.assert_allclose(result["m_B"], ref["tau"], atol=1e-9)  # the driver's samples are the torque
+    for col, name in SIGNALS.items():
+        err = _rel(result[name], ref[col])
+        # Half a sample of hold delay alone is 5e-4...1e-3 of max|signal|.
+        assert err < 5e-3, (col, err)
+    assert abs(result["pin.phi"][2000] - 1.5707874) < 5e-3 * np.pi / 2  # a quarter turn at t = T
+
+
+def test_pivot_quarter_turn_matches_exudyn_with_continuous_torque():
+    """The torque sampled at the middle of each hold (second order in dt): the hold delay vanishes and the
+    rigid motion and tip pose agree to a few 1e-6 of max|signal|."""
+    ref = _reference()
+    plant = build_plant(vdcgraph.load_robot(ROBOTS / "pivot_large_openloop.yaml"))
+    assert isinstance(plant, LargeMotionPlant)
+    t = ref["t"]
+    y = _drive(plant, _pulse(t + 0.5 * plant.dt)[:, None])
+    for col, name in SIGNALS.items():
+        err = _rel(y[name], ref[col])
+        assert err < (5e-3 if col == "wl" else 1e-4), (col, err)
+
+
+# ------------------------------------------------------------------------------ small-motion limit
+
+
+def test_small_motion_limit_equals_linear_plant():
+    """At 1e-3 of the torque the large-motion plant is the linear plant, and both are the reference scaled."""
+    ref = _reference()
+    model = vdcgraph.load_robot(ROBOTS / "pivot_large_openloop.yaml")
+    u = _pulse(ref["t"], 1e-3)[:, None]
+    big = _drive(build_plant(model), u)
+    lin = _drive(build_plant(model.with_overrides(plant={"model": "small_motion"})), u)
+    # The linear plant measures in the fixed frame: base slope, tip displacement and slope.
+    pairs = {"theta0": (big["pin.phi"], lin["yp0"]), "yl": (big["tip.y"], lin["yl"]),
+             "thetal": (big["tip.angle"], lin["ypl"]), "wl": (big["yl"], lin["yl"] - 1.5 * lin["yp0"])}
+    for col, (b, s) in pairs.items():
+        err = _rel(b, s)
+        # wl: the torque at a massless pin excites the stiffest modes at every hold step; the implicit
+        # midpoint rule gets their (aliased) phase wrong where the modal ZOH is exact: about 3e-3.
+        assert err < (4e-3 if col == "wl" else 1e-4), (col, err)
+        if col != "yl":  # l sin(theta0) does not scale; the angles and the deflection do
+            assert _rel(s, 1e-3 * ref[col]) < 5e-3, col
+
+
+@pytest.mark.parametrize("robot", ["pivot_large_openloop.yaml", "two_link_arm.yaml", "spacecraft.yaml",
+                                   "welded_pair.yaml"])
+def test_linearized_spectrum_equals_small_motion_plant(robot):
+    """About the straight robot at rest, with every mode of each link kept, the large-motion plant's mass and
+    stiffness span the same finite-element space as the linear plant: the same natural frequencies."""
+    model = vdcgraph.load_robot(ROBOTS / robot)
+    big = build_plant(model.with_overrides(controller={"type": "open_loop"},
+                                           plant={"model": "large_motion", "link_modes": "all"}))
+    n = big.n_coordinates
+    M, h, _ = big.dynamics(np.zeros(n), np.zeros(n))
+    assert np.abs(h).max() == 0.0
+    lam = scipy.linalg.eigh(np.diag(big._K), M, eigvals_only=True)
+    w_big = np.sqrt(np.clip(lam, 0.0, None))
+    w_lin, n_rigid = natural_frequencies(model)
+    flex_lin = w_lin[n_rigid:]
+    flex_big = w_big[w_big > 1e-6 * flex_lin[0]]  # a free base adds its axial translation (rigid)
+    assert flex_big.size == flex_lin.size
+    assert np.abs(flex_big / flex_lin - 1.0).max() < 1e-8
+
+
+# ------------------------------------------------------------------------------------- rigid limit
+
+TWO_LINK = """
+schema_version: 1
+name: rigid_two_link
+subsystems:
+  shoulder: {type: base, actuation: pivot, k_mB: 0}
+  link1: {type: flexible_link, rho: 0.95, EI: 500, length: 0.75}
+  elbow: {type: revolute_joint, k_q: 0, lambda_q: 0}
+  link2: {type: flexible_link, rho: 0.95, EI: 500, length: 0.75}
+  tip: {type: end_effector, lambda_f: 0, lambda_m: 0}
+connections:
+  - [shoulder.T, link1.B]
+  - [link1.T, elbow.B]
+  - [elbow.T, link2.B]
+  - [link2.T, tip.B]
+controller:
+  type: open_loop
+  moment: {type: constant, value: 0.3}
+  torques:
+    elbow: {type: constant, value: -0.08}
+plant: {model: large_motion, EI_scale: 1.0e6, link_modes: 3}
+simulation: {dt: 1e-3, duration: 1.5}
+"""
+
+
+def test_rigid_limit_equals_closed_form_two_link_arm(tmp_path):
+    """EI x 1e6: shoulder and elbow follow the rigid two-link arm's equations of motion under the torques."""
+    path = tmp_path / "rigid_two_link.yaml"
+    path.write_text(TWO_LINK)
+    result = vdcgraph.simulate(vdcgraph.load_robot(path))
+    m, L, tau1, tau2 = 0.95 * 0.75, 0.75, 0.3, -0.08
+    I, h = m * L**2 / 3, m * L**2 / 2
+
+    def rhs(_t, s):
+        th, q, thd, qd = s
+        Mm = np.array([[2 * I + m * L**2 + 2 * h * np.cos(q), I + h * np.cos(q)], [I + h * np.cos(q), I]])
+        f = np.array([tau1 + h * np.sin(q) * (2 * thd * qd + qd**2), tau2 - h * np.sin(q) * thd**2])
+        return np.concatenate([[thd, qd], np.linalg.solve(Mm, f)])
+
+    sol = scipy.integrate.solve_ivp(rhs, (0.0, result.t[-1]), np.zeros(4), t_eval=result.t, method="DOP853",
+                                    rtol=1e-12, atol=1e-14)
+    theta, q = sol.y[0], sol.y[1]
+    assert np.abs(theta).max() > 1.0 and np.abs(q).max() > 1.0  # large angles, not a linear check
+    assert _rel(result["shoulder.phi"], theta) < 1e-4
+    assert _rel(result["elbow.q"], q) < 1e-4
+    assert _rel(result["elbow.qd"], sol.y[3]) < 1e-4
+    # The tip is where the rigid arm puts it.
+    x_tip = L * np.cos(theta) + L * np.cos(theta + q)
+    assert np.abs(result["tip.x"] - x_tip).max() < 1e-4 * 2 * L
+
+
+# ------------------------------------------------------------------------------------------ energy
+
+
+def test_energy_conserved_spinning_deflected_link():
+    """No load, no damping, a spin of 2 rad/s and a deflected first mode: energy constant to 1e-6 over 10 s."""
+    model = vdcgraph.load_robot(ROBOTS / "pivot_large_openloop.yaml").with_overrides(plant={"link_modes": 4})
+    plant = build_plant(model)
+    n = plant.n_coordinates
+    x = plant.initial_state()
+    x[n + plant.index("pin.phi")] = 2.0  # [rad/s]
+    x[plant.index("link.eta1")] = 2e-3  # tip deflection about 3.4 mm
+    e0 = plant.energy(x)
+    u = np.zeros(1)
+    worst = 0.0
+    for k in range(10_000):
+        plant.step(x, u)
+        if k % 500 == 499:
+            worst = max(worst, abs(plant.energy(x) / e0 - 1.0))
+    assert x[plant.index("pin.phi")] > 19.0  # it did spin three turns
+    assert worst < 1e-6, worst
+
+
+def test_energy_conserved_free_floating_spacecraft():
+    """Free base, rigid hub, links pointing both ways: spin and deflection keep the energy (1 s)."""
+    model = vdcgraph.load_robot(ROBOTS / "spacecraft.yaml").with_overrides(
+        controller={"type": "open_loop"}, plant={"model": "large_motion", "link_modes": 4, "zeta": 0.0})
+    plant = build_plant(model)
+    n = plant.n_coordinates
+    x = plant.initial_state()
+    x[n + plant.index("base.phi")] = 0.5
+    x[n + plant.index("base.x")] = 0.2
+    x[plant.index("left.eta1")] = 0.02
+    x[plant.index("right.eta2")] = -0.005
+    e0 = plant.energy(x)
+    for _ in range(1000):
+        plant.step(x, np.zeros(len(plant.input_names)))
+    assert abs(plant.energy(x) / e0 - 1.0) < 1e-8
+
+
+# -------------------------------------------------------------------------------- the description
+
+
+def _write(tmp_path, text: str):
+    p = tmp_path / "robot.yaml"
+    p.write_text(text)
+    return p
+
+
+def test_bad_plant_model_is_a_located_error(tmp_path):
+    text = TWO_LINK.replace("plant: {model: large_motion,", "plant: {model: large_motoin,")
+    with pytest.raises(ConfigError) as err:
+        vdcgraph.load_robot(_write(tmp_path, text))
+    msg = str(err.value)
+    assert "robot.yaml:20:16:" in msg and "plant.model" in msg and "large_motoin" in msg and "large_motion" in msg
+
+
+def test_large_motion_with_vdc_controller_is_refused(tmp_path):
+    text = TWO_LINK.replace("  type: open_loop\n  moment: {type: constant, value: 0.3}\n  torques:\n"
+                            "    elbow: {type: constant, value: -0.08}\n", "  type: vdc\n")
+    with pytest.raises(ConfigError) as err:
+        vdcgraph.load_robot(_write(tmp_path, text))
+    assert "plant.model" in str(err.value) and "open_loop" in str(err.value) and ":" in str(err.value).split()[0]
+
+
+def test_torque_for_a_non_joint_is_a_located_error(tmp_path):
+    text = TWO_LINK.replace("    elbow: {type: constant", "    link2: {type: constant")
+    with pytest.raises(ConfigError) as err:
+        vdcgraph.load_robot(_write(tmp_path, text))
+    msg = str(err.value)
+    assert "robot.yaml:19:5:" in msg and "controller.torques.link2" in msg and "elbow" in msg
+
+
+def test_csv_driver_on_a_joint_equals_the_sine_driver(tmp_path):
+    """The same torque samples through the CSV driver and the sine driver give the same motion."""
+    t = np.arange(301) * 1e-3
+    (tmp_path / "tau.csv").write_text("t,tau\n" + "\n".join(f"{a:.4f},{0.05 * np.sin(2 * np.pi * 3 * a):.17g}"
+                                                              for a in t) + "\n")
+    base = TWO_LINK.replace("EI_scale: 1.0e6, ", "").replace("duration: 1.5", "duration: 0.3")
+    sine = base.replace("elbow: {type: constant, value: -0.08}", "elbow: {type: sine, amplitude: 0.05, frequency: 3}")
+    csv = base.replace("elbow: {type: constant, value: -0.08}", "elbow: {type: csv, file: tau.csv, column: tau}")
+    a = vdcgraph.simulate(vdcgraph.load_robot(_write(tmp_path, sine)))
+    b = vdcgraph.simulate(vdcgraph.load_robot(_write(tmp_path, csv)))
+    assert np.abs(a["elbow.tau"]).max() > 0.04
+    np.testing.assert_allclose(a["elbow.tau"], b["elbow.tau"], atol=1e-15)
+    np.testing.assert_allclose(a["tip.y"], b["tip.y"], atol=1e-12)
+    assert np.abs(a["elbow.q"]).max() > 1e-3
