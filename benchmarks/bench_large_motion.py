@@ -1,0 +1,143 @@
+"""Cost and accuracy of the large-motion plant (run on demand, not in the tests).
+
+    python benchmarks/bench_large_motion.py            # cost per control step, 60 s of a two-link arm
+    python benchmarks/bench_large_motion.py --accuracy # errors against the Exudyn reference: modes and
+                                                       # substeps, hold, centrifugal stiffening on/off
+
+Cost: one link (robots/pivot_large_openloop.yaml) and two links (two 0.75 m System I links, shoulder pin and
+elbow, both driven), 20 elements per link; the time of one ``plant.step`` plus one ``plant.measure`` is the
+min / median over repeats of 300 moving steps. Goal: 60 s of the two-link arm in under 20 s of wall time on
+one core. BLAS is held to one thread (the matrices are small; threads only add overhead).
+"""
+
+from __future__ import annotations
+
+import os
+
+os.environ.setdefault("OMP_NUM_THREADS", "1")  # before numpy loads its BLAS
+os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
+
+import argparse  # noqa: E402
+import time  # noqa: E402
+from pathlib import Path  # noqa: E402
+
+import numpy as np  # noqa: E402
+
+import vdcgraph  # noqa: E402
+from vdcgraph.plant import build_plant  # noqa: E402
+
+ROOT = Path(__file__).resolve().parents[1]
+REFERENCE = ROOT / "tests" / "data" / "exudyn_large_pivot_rotation.csv"
+
+TWO_LINK = """
+schema_version: 1
+name: two_link_large_bench
+subsystems:
+  shoulder: {type: base, actuation: pivot, k_mB: 0}
+  link1: {type: flexible_link, rho: 0.95, EI: 500, length: 0.75}
+  elbow: {type: revolute_joint, k_q: 0, lambda_q: 0}
+  link2: {type: flexible_link, rho: 0.95, EI: 500, length: 0.75}
+  tip: {type: end_effector, lambda_f: 0, lambda_m: 0}
+connections:
+  - [shoulder.T, link1.B]
+  - [link1.T, elbow.B]
+  - [elbow.T, link2.B]
+  - [link2.T, tip.B]
+controller:
+  type: open_loop
+  moment: {type: sine, amplitude: 2.0, frequency: 0.25, phase: 1.5707963}    # cos: bounded swings
+  torques:
+    elbow: {type: sine, amplitude: 0.3, frequency: 0.4, phase: 1.5707963}
+plant: {model: large_motion, elements: 20, zeta: 0.002}
+simulation: {dt: 1e-3, duration: 60.0}
+"""
+
+
+def two_link_model(tmp: Path):
+    path = tmp / "two_link_large_bench.yaml"
+    path.write_text(TWO_LINK)
+    return vdcgraph.load_robot(path)
+
+
+def step_cost(model, repeats: int = 7, steps: int = 300) -> tuple[float, float]:
+    """(min, median) time of one step + measure [s], in motion (after 1 s of the open-loop input)."""
+    plant = build_plant(model)
+    x = plant.initial_state()
+    u = np.zeros(len(plant.input_names))
+    u[0] = 0.3
+    for _ in range(1000):
+        plant.step(x, u)
+    times = []
+    for _ in range(repeats):
+        t0 = time.perf_counter()
+        for _ in range(steps):
+            plant.measure(x)
+            plant.step(x, u)
+        times.append((time.perf_counter() - t0) / steps)
+    return float(np.min(times)), float(np.median(times))
+
+
+def cost(tmp: Path) -> None:
+    one = vdcgraph.load_robot(ROOT / "robots" / "pivot_large_openloop.yaml")
+    two = two_link_model(tmp)
+    print("cost per control step (step + measure), 20 elements and 8 modes per link, 4 substeps:")
+    for label, model in (("one link", one), ("two links", two)):
+        lo, med = step_cost(model)
+        print(f"  {label:10s} min {lo * 1e6:7.1f} us   median {med * 1e6:7.1f} us")
+    t0 = time.perf_counter()
+    r = vdcgraph.simulate(two)
+    wall = time.perf_counter() - t0
+    print(f"60 s of the two-link arm: {wall:.1f} s wall (goal < 20 s); tip travelled up to "
+          f"{r.summary['max_tip_travel']:.3f} m, shoulder range {np.ptp(r['shoulder.phi']):.2f} rad, elbow range "
+          f"{np.ptp(r['elbow.q']):.2f} rad, peak elbow rate {np.abs(r['elbow.qd']).max():.2f} rad/s")
+    print(f"(load average while measuring: {', '.join(f'{v:.1f}' for v in os.getloadavg())})")
+
+
+def _errors(over: dict, midpoint: bool) -> tuple[dict[str, float], dict[str, np.ndarray]]:
+    data = np.loadtxt(REFERENCE, delimiter=",", skiprows=1)
+    ref = dict(zip(("t", "tau", "theta0", "xl", "yl", "thetal", "wl"), data.T))
+    model = vdcgraph.load_robot(ROOT / "robots" / "pivot_large_openloop.yaml")
+    plant = build_plant(model.with_overrides(plant=over) if over else model)
+    t = ref["t"] + (0.5 * plant.dt if midpoint else 0.0)
+    u = np.where(t <= 2.0, 2.637034926 * np.sin(np.pi * t), 0.0)
+    x = plant.initial_state()
+    Y = np.zeros((t.size, len(plant.sensor_names)))
+    for k in range(t.size):
+        Y[k] = plant.measure(x)
+        plant.step(x, u[k : k + 1])
+    names = {"theta0": "pin.phi", "xl": "tip.x", "yl": "tip.y", "thetal": "tip.angle", "wl": "yl"}
+    return {c: float(np.abs(Y[:, plant.sensor_names.index(s)] - ref[c]).max() / np.abs(ref[c]).max())
+            for c, s in names.items()}, {s: Y[:, plant.sensor_names.index(s)] for s in names.values()}
+
+
+def accuracy() -> None:
+    cols = ("theta0", "xl", "yl", "thetal", "wl")
+    print("error against Exudyn / max|signal| (pivot quarter turn, 3 s):")
+    print(f"  {'modes':>5s} {'substeps':>8s} {'torque':>9s} " + " ".join(f"{c:>9s}" for c in cols))
+    for modes, sub, mid in ((8, 4, False), (8, 4, True), (2, 16, True), (4, 16, True), (8, 16, True),
+                            (12, 16, True), (8, 1, True), (8, 2, True), (8, 8, True)):
+        err, _ = _errors({"link_modes": modes, "substeps": sub}, mid)
+        hold = "midpoint" if mid else "zoh"
+        print(f"  {modes:5d} {sub:8d} {hold:>9s} " + " ".join(f"{err[c]:9.2e}" for c in cols))
+    _, on = _errors({}, True)
+    _, off = _errors({"centrifugal_stiffening": False}, True)
+    print("centrifugal stiffening, with minus without, max|difference| / max|signal|:")
+    for s in on:
+        print(f"  {s:10s} {np.abs(on[s] - off[s]).max() / np.abs(on[s]).max():.2e}")
+
+
+def main() -> None:
+    p = argparse.ArgumentParser(description=__doc__.split("\n")[0])
+    p.add_argument("--accuracy", action="store_true", help="reference errors and the centrifugal effect")
+    args = p.parse_args()
+    if args.accuracy:
+        accuracy()
+        return
+    import tempfile
+
+    with tempfile.TemporaryDirectory() as tmp:
+        cost(Path(tmp))
+
+
+if __name__ == "__main__":
+    main()
