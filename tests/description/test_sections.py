@@ -78,7 +78,7 @@ def test_bad_choice_suggests():
 def test_vdc_key_under_open_loop_names_the_type():
     text = VALID + "controller:\n  type: open_loop\n  jet_cutoff: 5\n"
     assert errors(text) == [f"{at(text, 'jet_cutoff')}: controller.jet_cutoff is not an option of controller "
-                            "type 'open_loop' (it belongs to 'vdc'); options of 'open_loop': force, moment"]
+                            "type 'open_loop' (it belongs to 'vdc'); options of 'open_loop': force, moment, torques, bodies"]
     text = VALID + "controller:\n  type: vdc\n  force: {type: constant, value: 1}\n"
     assert errors(text) == [f"{at(text, 'force')}: controller.force is not an option of controller type 'vdc' "
                             "(it belongs to 'open_loop'); options of 'vdc': propagation, series_order, "
