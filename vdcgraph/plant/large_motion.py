@@ -156,7 +156,7 @@ class LargeMotionPlant:
     _sensors: tuple[tuple[str, Any], ...] = ()
     _M_const: NDArray[np.float64] = field(default_factory=lambda: np.zeros((0, 0)))  # identity on modal coords
     _ws_A: NDArray[np.float64] = field(default_factory=lambda: np.zeros((0, 2, 0)))  # workspace
-    _ws_ca: NDArray[np.float64] = field(default_factory=lambda: np.zeros((4, 0)))  # workspace
+    _ws_qv: NDArray[np.float64] = field(default_factory=lambda: np.zeros((2, 0)))  # workspace
 
     # ------------------------------------------------------------------------------------------ sizes
 
@@ -241,26 +241,27 @@ class LargeMotionPlant:
         code keeps the number of array operations small.
         """
         n = self._n
+        npt = self._n_ports
         A = self._ws_A  # d o / d q of every port, (n_ports, 2, n); rows set before they are read
-        cax = self._ws_ca[0]
-        cay = self._ws_ca[1]
-        ox = self._ws_ca[2]
-        oy = self._ws_ca[3]
+        # Per-port scalars as Python floats (cheaper than numpy scalars): acceleration bias and position.
+        cax = [0.0] * npt
+        cay = [0.0] * npt
+        ox = [0.0] * npt
+        oy = [0.0] * npt
         a = self._a
-        phi = a @ q
-        omega = a @ v
+        qv = self._ws_qv
+        qv[0] = q
+        qv[1] = v
+        phi, omega = (qv @ a.T).tolist()
         port, cx, cy, _ = self._root
         A[port] = 0.0
-        cax[port] = cay[port] = 0.0
-        ox[port] = oy[port] = 0.0
         if cx >= 0:
             A[port, 0, cx] = 1.0
             A[port, 1, cy] = 1.0
-            ox[port], oy[port] = q[cx], q[cy]
+            ox[port], oy[port] = float(q[cx]), float(q[cy])
         M = self._M_const.copy()
         h = np.zeros(n)
         cf = self.centrifugal_stiffening
-        qv = np.vstack((q, v))
         for kind, obj in self._ops:
             if kind == "link":
                 L: _Link = obj
@@ -646,5 +647,5 @@ def build_large_motion_plant(model: Any, dt: float | None = None) -> LargeMotion
         input_names=tuple(s.name for s in sig_in), omega=om, zeta=ze, assembly=asm,
         _n=n, _n_ports=len(a_rows), _root=root, _ops=tuple(ops), _links=tuple(links), _bodies=tuple(bodies),
         _joints=tuple(joints), _a=a, _K=Kd, _D=Dd, _inputs=tuple(inputs), _sensors=tuple(sensors),
-        _M_const=M_const, _ws_A=np.zeros((len(a_rows), 2, n)), _ws_ca=np.zeros((4, len(a_rows))),
+        _M_const=M_const, _ws_A=np.zeros((len(a_rows), 2, n)), _ws_qv=np.zeros((2, n)),
     )
