@@ -26,7 +26,7 @@ from dataclasses import dataclass
 from typing import Any
 
 from vdcgraph import __version__
-from vdcgraph.errors import ConfigError, Location
+from vdcgraph.errors import ConfigError
 
 __all__ = ["COMMANDS", "EXIT_ERROR", "EXIT_OK", "ROBOT_HELP", "Command", "build_parser", "command", "main"]
 
@@ -324,10 +324,6 @@ def _simulate(args: argparse.Namespace) -> int:
     from vdcgraph.viz import rerun_log
 
     wants_rerun = rerun_log.enabled(args)
-    if wants_rerun and getattr(model.plant, "model", "small_motion") == "large_motion":
-        raise ConfigError("the Rerun view draws the small-motion plant only: it does not show "
-                          "plant.model 'large_motion' yet (got --rerun with a large-motion robot); "
-                          "run without the --rerun options", Location(str(model.source_path)), "plant.model")
     every = rerun_log.snapshot_every_for_args(args, model.simulation.dt) if wants_rerun else None
     try:
         result = simulate(model, progress=progress, snapshot_every=every)

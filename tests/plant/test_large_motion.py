@@ -95,11 +95,18 @@ def test_small_motion_limit_equals_linear_plant():
 
 
 @pytest.mark.parametrize("robot", ["pivot_large_openloop.yaml", "two_link_arm.yaml", "spacecraft.yaml",
-                                   "welded_pair.yaml"])
-def test_linearized_spectrum_equals_small_motion_plant(robot):
+                                   "welded_pair.yaml", "clamped"])
+def test_linearized_spectrum_equals_small_motion_plant(robot, tmp_path):
     """About the straight robot at rest, with every mode of each link kept, the large-motion plant's mass and
     stiffness span the same finite-element space as the linear plant: the same natural frequencies."""
-    model = vdcgraph.load_robot(ROBOTS / robot)
+    if robot == "clamped":
+        text = (ROBOTS / "pivot_large_openloop.yaml").read_text()
+        text = text.replace("actuation: pivot", "actuation: clamped").replace("    k_mB: 0 ", "    # ")
+        text = text.replace("  moment: {type: sine", "  # moment: {type: sine")
+        (tmp_path / "clamped.yaml").write_text(text)
+        model = vdcgraph.load_robot(tmp_path / "clamped.yaml")
+    else:
+        model = vdcgraph.load_robot(ROBOTS / robot)
     big = build_plant(model.with_overrides(controller={"type": "open_loop"},
                                            plant={"model": "large_motion", "link_modes": "all"}))
     n = big.n_coordinates
@@ -109,6 +116,7 @@ def test_linearized_spectrum_equals_small_motion_plant(robot):
     w_big = np.sqrt(np.clip(lam, 0.0, None))
     w_lin, n_rigid = natural_frequencies(model)
     flex_lin = w_lin[n_rigid:]
+    assert flex_lin.size >= 40
     flex_big = w_big[w_big > 1e-6 * flex_lin[0]]  # a free base adds its axial translation (rigid)
     assert flex_big.size == flex_lin.size
     assert np.abs(flex_big / flex_lin - 1.0).max() < 1e-8

@@ -455,3 +455,49 @@ def test_tip_wrench_law_series_are_recorded(recording, run):
         np.testing.assert_array_equal(step, np.arange(run.t.size))
         np.testing.assert_array_equal(np.array([v[0] for v in values]), run.series[name])
     assert np.abs(run.series["m_Tr"]).max() > 0.0  # Table 1's gains are not zero
+
+
+# ------------------------------------------------------------------------------------- large motion
+
+
+@pytest.fixture(scope="module")
+def large(tmp_path_factory):
+    """Two links on a pin and an elbow, turned through large angles (open loop), recorded."""
+    from tests.plant.test_large_motion import TWO_LINK
+
+    d = tmp_path_factory.mktemp("large")
+    (d / "two.yaml").write_text(TWO_LINK.replace("EI_scale: 1.0e6, ", "").replace("duration: 1.5", "duration: 1.0"))
+    model = vdcgraph.load_robot(d / "two.yaml")
+    run = vdcgraph.simulate(model, snapshot_every=rerun_log.snapshot_every(model.simulation.dt, 30.0))
+    path = d / "large.rrd"
+    stream, finish = rerun_log.open_stream(save=str(path), name=model.name)
+    rerun_log.log_run(run, stream, rate_hz=30.0, deflection_scale=50.0)
+    finish()
+    return run, path
+
+
+def test_large_motion_view_draws_the_true_geometry(large):
+    """Link ends, joint and tip where the plant puts them (true scale); the bending magnified about the chord."""
+    run, path = large
+    assert _static(path, "/robot", "deflection_scale") == 50.0
+    assert "×50" in _static(path, "/model/notes", "TextDocument:text")
+    step, strips = _temporal(path, "/robot/link2/shape", "LineStrips2D:strips")
+    k = np.asarray(step)
+    assert np.ptp(run["shoulder.phi"][k]) > 0.3  # a large motion is drawn
+    last = np.array([np.asarray(s[0][-1], dtype=float) for s in strips])  # the tip of link2, screen coords
+    tip = np.stack([run["tip.x"][k], -run["tip.y"][k]], axis=1)  # up is +y: the screen flips y
+    np.testing.assert_allclose(last, tip, atol=1e-5)
+    jstep, jpos = _temporal(path, "/robot/elbow/marker", "Points2D:positions")
+    first2 = np.array([np.asarray(s[0][0], dtype=float) for s in strips])  # link2's base is at the elbow
+    np.testing.assert_allclose(np.array([np.asarray(p[0], dtype=float) for p in jpos]), first2, atol=1e-5)
+    # Mid-link: the deviation from the chord is 50 x the plant's.
+    plant, snaps = run.plant, run.snapshots
+    i = int(np.argmax(np.abs(run["link2.yl"][k])))
+    x = snaps["x"][list(snaps["k"]).index(k[i])]
+    L = plant.link_lengths[1]
+    pts = np.linspace(0.0, L, 41)
+    true = plant.link_shape(x, 1, pts, 1.0, about="chord")
+    drawn = np.array(strips[i][0], dtype=float) * np.array([1.0, -1.0])
+    chord = true[0] + np.outer(pts / L, true[-1] - true[0])
+    assert 50.0 * np.abs(true - chord).max() > 1e-3  # the bending shows: the check is not vacuous
+    np.testing.assert_allclose(drawn - chord, 50.0 * (true - chord), atol=1e-5)

@@ -446,28 +446,55 @@ class LargeMotionPlant:
         M, _, _ = self.dynamics(q, v)
         return 0.5 * float(v @ M @ v) + 0.5 * float(q @ (self._K * q))
 
-    def link_shape(self, x: NDArray[np.float64], link: int, points: NDArray[np.float64], magnify: float = 1.0
-                   ) -> NDArray[np.float64]:
-        """Global (X, Y) of points along link ``link`` (graph order), deflection magnified [m].
+    @property
+    def link_names(self) -> tuple[str, ...]:
+        """The flexible links, in graph order (the ``link`` index of :meth:`link_shape`)."""
+        return tuple(L.name for L in self._links)
+
+    @property
+    def link_lengths(self) -> tuple[float, ...]:
+        """Their lengths [m]."""
+        return tuple(L.modes.length for L in self._links)
+
+    def link_shape(self, x: NDArray[np.float64], link: int, points: NDArray[np.float64], magnify: float = 1.0,
+                   about: str = "frame") -> NDArray[np.float64]:
+        """Global (X, Y) of points along a link, its deflection magnified in its body frame [m].
 
         Parameters
         ----------
         x : ndarray
             Plant state.
         link : int
-            Position of the link among the flexible links in graph order.
+            Position of the link in :attr:`link_names`.
         points : ndarray
             Body coordinates x along the link, 0...l [m].
         magnify : float
-            Factor on the deflection in the body frame (the rigid motion is drawn at scale).
+            Factor on the deflection; the frame (origin, angle) is drawn at true scale.
+        about : {"frame", "chord"}
+            ``"frame"``: p = o + R S [x, magnify * w(x)] (magnified from the tangent frame at the base);
+            ``"chord"``: only the deviation of w from the straight line through its two ends,
+            w(x) - x/l w(l), is magnified, so both ends stay at their true places and a chain drawn this way
+            stays connected.
+
+        Returns
+        -------
+        ndarray, shape (len(points), 2)
         """
         n = self._n
         L = self._links[link]
         fr = self._frames(x[:n], x[n:])
-        w = L.modes.field(np.asarray(points, float)) @ x[:n][L.cols]
+        pts = np.asarray(points, dtype=float)
+        w = L.modes.field(pts) @ x[:n][L.cols]
+        if about == "chord":
+            chord = pts / L.modes.length * float(L.modes.tip @ x[:n][L.cols])
+            w = chord + magnify * (w - chord)
+        elif about == "frame":
+            w = magnify * w
+        else:
+            raise ValueError(f"about must be 'frame' or 'chord' (got {about!r})")
         c, s = math.cos(fr.phi[L.port_in]), math.sin(fr.phi[L.port_in])
-        bx, by = L.sign * np.asarray(points, float), magnify * w
-        return fr.o[L.port_in] + np.stack([c * bx - s * by, s * bx + c * by], axis=1)
+        bx = L.sign * pts
+        return fr.o[L.port_in] + np.stack([c * bx - s * w, s * bx + c * w], axis=1)
 
 
 # ------------------------------------------------------------------------------------------- compile

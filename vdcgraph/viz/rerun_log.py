@@ -238,6 +238,9 @@ def log_run(result: Any, stream: Any, *, rate_hz: float = DEFAULT_RATE_HZ,
     deflection_scale : float, optional
         Magnification of lateral deviations from the base frame; default: a round factor making the
         largest deflection about 10 % of the robot length.
+
+    A large-motion run (``plant: {model: large_motion}``) is drawn in its true geometry instead
+    (:mod:`vdcgraph.viz.large_motion_view`).
     """
     import numpy as np
     import rerun as rr
@@ -245,6 +248,11 @@ def log_run(result: Any, stream: Any, *, rate_hz: float = DEFAULT_RATE_HZ,
     from vdcgraph.viz.shapes import auto_deflection_scale, robot_frames
 
     model = result.model
+    if getattr(model.plant, "model", "small_motion") == "large_motion":
+        from vdcgraph.viz.large_motion_view import log_large_motion_run
+
+        log_large_motion_run(result, stream, rate_hz=rate_hz, deflection_scale=deflection_scale)
+        return
     frames = robot_frames(result, rate_hz)
     scale = float(deflection_scale) if deflection_scale else auto_deflection_scale(frames)
     if not (scale > 0 and math.isfinite(scale)):
