@@ -471,7 +471,7 @@ def large(tmp_path_factory):
     run = vdcgraph.simulate(model, snapshot_every=rerun_log.snapshot_every(model.simulation.dt, 30.0))
     path = d / "large.rrd"
     stream, finish = rerun_log.open_stream(save=str(path), name=model.name)
-    rerun_log.log_run(run, stream, rate_hz=30.0, deflection_scale=50.0)
+    rerun_log.log_run(run, stream, rate_hz=30.0, deflection_scale=500.0)
     finish()
     return run, path
 
@@ -479,8 +479,8 @@ def large(tmp_path_factory):
 def test_large_motion_view_draws_the_true_geometry(large):
     """Link ends, joint and tip where the plant puts them (true scale); the bending magnified about the chord."""
     run, path = large
-    assert _static(path, "/robot", "deflection_scale") == 50.0
-    assert "×50" in _static(path, "/model/notes", "TextDocument:text")
+    assert _static(path, "/robot", "deflection_scale") == 500.0
+    assert "×500" in _static(path, "/model/notes", "TextDocument:text")
     step, strips = _temporal(path, "/robot/link2/shape", "LineStrips2D:strips")
     k = np.asarray(step)
     assert np.ptp(run["shoulder.phi"][k]) > 0.3  # a large motion is drawn
@@ -490,7 +490,7 @@ def test_large_motion_view_draws_the_true_geometry(large):
     jstep, jpos = _temporal(path, "/robot/elbow/marker", "Points2D:positions")
     first2 = np.array([np.asarray(s[0][0], dtype=float) for s in strips])  # link2's base is at the elbow
     np.testing.assert_allclose(np.array([np.asarray(p[0], dtype=float) for p in jpos]), first2, atol=1e-5)
-    # Mid-link: the deviation from the chord is 50 x the plant's.
+    # Along the link: the deviation from the chord is 500 x the plant's.
     plant, snaps = run.plant, run.snapshots
     i = int(np.argmax(np.abs(run["link2.yl"][k])))
     x = snaps["x"][list(snaps["k"]).index(k[i])]
@@ -499,5 +499,5 @@ def test_large_motion_view_draws_the_true_geometry(large):
     true = plant.link_shape(x, 1, pts, 1.0, about="chord")
     drawn = np.array(strips[i][0], dtype=float) * np.array([1.0, -1.0])
     chord = true[0] + np.outer(pts / L, true[-1] - true[0])
-    assert 50.0 * np.abs(true - chord).max() > 1e-3  # the bending shows: the check is not vacuous
-    np.testing.assert_allclose(drawn - chord, 50.0 * (true - chord), atol=1e-5)
+    assert 500.0 * np.abs(true - chord).max() > 2e-3  # the bending shows: the check is not vacuous
+    np.testing.assert_allclose(drawn - chord, 500.0 * (true - chord), atol=1e-5)

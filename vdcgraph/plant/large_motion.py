@@ -72,6 +72,11 @@ class _Link:
     alpha_row: NDArray[np.float64] = field(default_factory=lambda: np.zeros(0))  # orientation * angle row of B
     Mre: NDArray[np.float64] = field(default_factory=lambda: np.zeros((3, 0)))  # [0; s; xs]
     proj: NDArray[np.float64] = field(default_factory=lambda: np.zeros((0, 2)))  # columns s, Psi(l)
+    # Workspaces of the dynamics, constant parts filled at compile time: the body-frame Jacobian
+    # (3 + k, n), the body mass matrix (3 + k, 3 + k) and M_b c_b + h_b (3 + k).
+    Jf: NDArray[np.float64] = field(default_factory=lambda: np.zeros((3, 0)))
+    Mbf: NDArray[np.float64] = field(default_factory=lambda: np.zeros((3, 3)))
+    hf: NDArray[np.float64] = field(default_factory=lambda: np.zeros(3))
     tip_read: bool = True  # whether anything reads its tip port's Jacobian (a child or an input)
 
 
@@ -154,7 +159,6 @@ class LargeMotionPlant:
     _D: NDArray[np.float64] = field(default_factory=lambda: np.zeros(0))  # diagonal damping
     _inputs: tuple[tuple[str, int, int], ...] = ()  # (kind, port or col, -) per input
     _sensors: tuple[tuple[str, Any], ...] = ()
-    _M_const: NDArray[np.float64] = field(default_factory=lambda: np.zeros((0, 0)))  # identity on modal coords
     _ws_A: NDArray[np.float64] = field(default_factory=lambda: np.zeros((0, 2, 0)))  # workspace
     _ws_qv: NDArray[np.float64] = field(default_factory=lambda: np.zeros((2, 0)))  # workspace
 
@@ -259,7 +263,7 @@ class LargeMotionPlant:
             A[port, 0, cx] = 1.0
             A[port, 1, cy] = 1.0
             ox[port], oy[port] = float(q[cx]), float(q[cy])
-        M = self._M_const.copy()
+        M = np.zeros((n, n))
         h = np.zeros(n)
         cf = self.centrifugal_stiffening
         for kind, obj in self._ops:
@@ -274,10 +278,10 @@ class LargeMotionPlant:
                 c0, c1 = L.c0, L.c1
                 ev = qv[:, c0:c1]  # (eta, eta_t)
                 Ap = A[p]
-                # Rows of the frame's origin acceleration in the link's axes, and of its angular one.
-                Jr = np.empty((3, n))
-                np.dot(np.array([[sg * c, sg * s], [-s, c]]), Ap, out=Jr[0:2])
-                Jr[2] = L.alpha_row
+                # Body-frame Jacobian (preallocated; the angular row and the modal rows are constant): the
+                # rows of the frame's origin acceleration in the link's axes are the only ones to fill.
+                Jf, Mbf, hf = L.Jf, L.Mbf, L.hf
+                np.dot(np.array([[sg * c, sg * s], [-s, c]]), Ap, out=Jf[0:2])
                 cbx = sg * (c * cax[p] + s * cay[p])
                 cby = -s * cax[p] + c * cay[p]
                 (Sw, r1), (Swt, wt) = (ev @ L.proj).tolist()  # int rho w, w(l) and their rates
@@ -290,16 +294,16 @@ class LargeMotionPlant:
                     (ee, eet) = (ev @ ev[0]).tolist()
                 # ee = eta.eta (- eta.G.eta): the deflection's share of the inertia about the frame origin.
                 m, Sx = md.mass, L.Sx
-                Mrr = np.array([[m, 0.0, -Sw], [0.0, m, Sx], [-Sw, Sx, L.Jx + ee]])
-                M += Jr.T @ (Mrr @ Jr)
-                X = Jr.T @ L.Mre  # coupling of the frame rows with the modal accelerations
-                M[:, c0:c1] += X
-                M[c0:c1, :] += X.T
-                hr = np.array([m * cbx - wl * wl * Sx - 2.0 * wl * Swt,
-                               m * cby - wl * wl * Sw,
-                               -Sw * cbx + Sx * cby + 2.0 * wl * eet])
-                h += hr @ Jr
-                h[c0:c1] += (wl * wl) * dvec + cby * md.s
+                Mbf[0, 2] = Mbf[2, 0] = -Sw
+                Mbf[2, 2] = L.Jx + ee
+                M += Jf.T @ (Mbf @ Jf)
+                # M_b c_b + h_b: c_b (the frame's acceleration bias) has only its two origin rows.
+                hf[0] = m * cbx - wl * wl * Sx - 2.0 * wl * Swt
+                hf[1] = m * cby - wl * wl * Sw
+                hf[2] = -Sw * cbx + Sx * cby + 2.0 * wl * eet
+                np.multiply(dvec, wl * wl, out=hf[3:])
+                hf[3:] += cby * md.s
+                h += hf @ Jf
                 # Tip port: o + R S [l, w(l)], its Jacobian and its acceleration bias.
                 r0 = sg * md.length
                 Rx, Ry = c * r0 - s * r1, s * r0 + c * r1
@@ -369,7 +373,7 @@ class LargeMotionPlant:
         factored once per control period (M at its start): the neglected terms (the change of M over the
         period and the derivatives of the velocity terms) are O(h) small, so the iteration contracts fast.
         Its starting value is exact for the linear elastic part. It stops when the correction still to come
-        (the last one times the observed contraction factor) is below ``1e-10 (1 + max|v|)``.
+        (the last one times the observed contraction factor) is below ``1e-10 (1 + |v|)`` (2-norms).
         """
         n = self._n
         hs = self.dt / self.substeps
@@ -388,14 +392,15 @@ class LargeMotionPlant:
             v1 = v0 + Winv @ (hs * F0 - 0.5 * hs * hs * (K * v0))
             prev = math.inf
             for _it in range(_NEWTON_MAX):
-                vm = 0.5 * (v0 + v1)
-                qf, vf = q0 + 0.5 * hs * vm, vm
+                vsum = v0 + v1
+                vf = 0.5 * vsum
+                qf = q0 + (0.25 * hs) * vsum
                 M, F = self._forces(qf, vf, u)
                 dv = Winv @ (M @ (v1 - v0) - hs * F)
                 v1 -= dv
-                d = float(np.abs(dv).max())
+                d = math.sqrt(dv @ dv)
                 # The iteration contracts linearly: d^2 / prev estimates the correction still to come.
-                if (d if prev == math.inf else min(d, d * d / prev)) <= _NEWTON_TOL * (1.0 + float(np.abs(v1).max())):
+                if (d if prev == math.inf else min(d, d * d / prev)) <= _NEWTON_TOL * (1.0 + math.sqrt(v1 @ v1)):
                     break
                 prev = d
             else:
@@ -604,17 +609,25 @@ def build_large_motion_plant(model: Any, dt: float | None = None) -> LargeMotion
     for i, row in enumerate(a_rows):
         for c, v in row.items():
             a[i, c] += v
-    M_const = np.zeros((n, n))
     # Ports whose Jacobian someone reads: the input port of every body and link, and every force input.
     read_ports = {obj.port_in for kind, obj in ops} | {root[0]}
     done = []
     for L in links:
         c0, c1 = int(L.cols[0]), int(L.cols[-1]) + 1
-        M_const[c0:c1, c0:c1] += np.eye(c1 - c0)  # mass-normalized modes
-        Mre = np.vstack([np.zeros(c1 - c0), L.modes.s, L.modes.xs])
+        k = c1 - c0
+        Mre = np.vstack([np.zeros(k), L.modes.s, L.modes.xs])
+        Jf = np.zeros((3 + k, n))
+        Jf[2] = L.sign * a[L.port_in]
+        Jf[3 + np.arange(k), np.arange(c0, c1)] = 1.0
+        Mbf = np.zeros((3 + k, 3 + k))
+        Mbf[0, 0] = Mbf[1, 1] = L.modes.mass
+        Mbf[1, 2] = Mbf[2, 1] = L.Sx
+        Mbf[:3, 3:] = Mre
+        Mbf[3:, :3] = Mre.T
+        Mbf[3:, 3:] = np.eye(k)  # mass-normalized modes
         done.append(dataclasses.replace(L, c0=c0, c1=c1, alpha_row=L.sign * a[L.port_in], Mre=Mre,
                                         proj=np.column_stack([L.modes.s, L.modes.tip]),
-                                        tip_read=L.port_out in read_ports))
+                                        tip_read=L.port_out in read_ports, Jf=Jf, Mbf=Mbf, hf=np.zeros(3 + k)))
     ops = [("link", done[[x.sub for x in links].index(obj.sub)]) if kind == "link" else (kind, obj)
            for kind, obj in ops]
     links = done
@@ -674,5 +687,5 @@ def build_large_motion_plant(model: Any, dt: float | None = None) -> LargeMotion
         input_names=tuple(s.name for s in sig_in), omega=om, zeta=ze, assembly=asm,
         _n=n, _n_ports=len(a_rows), _root=root, _ops=tuple(ops), _links=tuple(links), _bodies=tuple(bodies),
         _joints=tuple(joints), _a=a, _K=Kd, _D=Dd, _inputs=tuple(inputs), _sensors=tuple(sensors),
-        _M_const=M_const, _ws_A=np.zeros((len(a_rows), 2, n)), _ws_qv=np.zeros((2, n)),
+        _ws_A=np.zeros((len(a_rows), 2, n)), _ws_qv=np.zeros((2, n)),
     )
