@@ -238,6 +238,13 @@ def test_large_motion_with_vdc_controller_is_refused(tmp_path):
     assert "plant.model" in str(err.value) and "open_loop" in str(err.value) and ":" in str(err.value).split()[0]
 
 
+def test_disturbances_on_the_large_motion_plant_are_refused(tmp_path):
+    text = TWO_LINK + "disturbances:\n  push: {port: tip.B, force: {type: constant, value: 0.1}}\n"
+    with pytest.raises(ConfigError) as err:
+        vdcgraph.load_robot(_write(tmp_path, text))
+    assert "robot.yaml:23:3:" in str(err.value) and "disturbances" in str(err.value)
+
+
 def test_torque_for_a_non_joint_is_a_located_error(tmp_path):
     text = TWO_LINK.replace("    elbow: {type: constant", "    link2: {type: constant")
     with pytest.raises(ConfigError) as err:
