@@ -45,9 +45,9 @@ connections:
   - [link2.T, tip.B]
 controller:
   type: open_loop
-  moment: {type: sine, amplitude: 2.0, frequency: 0.25, phase: 1.5707963}    # cos: bounded swings
+  moment: {type: sine, amplitude: 0.5, frequency: 0.25, phase: 1.5707963}    # cos: bounded swings
   torques:
-    elbow: {type: sine, amplitude: 0.3, frequency: 0.4, phase: 1.5707963}
+    elbow: {type: sine, amplitude: 0.05, frequency: 0.4, phase: 1.5707963}
 plant: {model: large_motion, elements: 20, zeta: 0.002}
 simulation: {dt: 1e-3, duration: 60.0}
 """
