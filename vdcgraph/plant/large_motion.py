@@ -101,7 +101,7 @@ class _Joint:
 
 @dataclass
 class _Frames:
-    """Pose, velocity and (optionally) Jacobians of every port at one (q, v)."""
+    """Pose and velocity of every port at one (q, v), fixed frame."""
 
     o: NDArray[np.float64]  # (n_ports, 2)
     phi: NDArray[np.float64]  # (n_ports,)
@@ -146,7 +146,6 @@ class LargeMotionPlant:
     omega: NDArray[np.float64]
     zeta: NDArray[np.float64]
     assembly: Any
-    model_name: str = "large_motion"
     _n: int = 0
     _n_ports: int = 0
     _root: tuple[int, int, int, int] = (0, -1, -1, -1)  # port, col x, col y, col phi
@@ -157,7 +156,7 @@ class LargeMotionPlant:
     _a: NDArray[np.float64] = field(default_factory=lambda: np.zeros((0, 0)))  # (n_ports, n) angle rows
     _K: NDArray[np.float64] = field(default_factory=lambda: np.zeros(0))  # diagonal stiffness
     _D: NDArray[np.float64] = field(default_factory=lambda: np.zeros(0))  # diagonal damping
-    _inputs: tuple[tuple[str, int, int], ...] = ()  # (kind, port or col, -) per input
+    _inputs: tuple[tuple[str, int], ...] = ()  # (kind, port or coordinate) per input
     _sensors: tuple[tuple[str, Any], ...] = ()
     _ws_A: NDArray[np.float64] = field(default_factory=lambda: np.zeros((0, 2, 0)))  # workspace
     _ws_qv: NDArray[np.float64] = field(default_factory=lambda: np.zeros((2, 0)))  # workspace
