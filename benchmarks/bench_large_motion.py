@@ -5,9 +5,11 @@
                                                        # substeps, hold, centrifugal stiffening on/off
 
 Cost: one link (robots/pivot_large_openloop.yaml) and two links (two 0.75 m System I links, shoulder pin and
-elbow, both driven), 20 elements per link; the time of one ``plant.step`` plus one ``plant.measure`` is the
-min / median over repeats of 300 moving steps. Goal: 60 s of the two-link arm in under 20 s of wall time on
-one core. BLAS is held to one thread (the matrices are small; threads only add overhead).
+elbow, both driven by cosine torques: with no restoring force the arm swings and turns over, a large motion),
+20 elements and 8 modes per link; the time of one ``plant.step`` plus one ``plant.measure`` is the min /
+median wall time and the min CPU time over repeats of 300 moving steps (on a shared machine the CPU time is
+what an unloaded core takes). Goal: 60 s of the two-link arm in under 20 s on one core. BLAS is held to one
+thread (the matrices are small; threads only add overhead).
 """
 
 from __future__ import annotations
@@ -45,7 +47,7 @@ connections:
   - [link2.T, tip.B]
 controller:
   type: open_loop
-  moment: {type: sine, amplitude: 0.5, frequency: 0.25, phase: 1.5707963}    # cos: bounded swings
+  moment: {type: sine, amplitude: 0.5, frequency: 0.25, phase: 1.5707963}  # no restoring force: it turns over
   torques:
     elbow: {type: sine, amplitude: 0.05, frequency: 0.4, phase: 1.5707963}
 plant: {model: large_motion, elements: 20, zeta: 0.002}
@@ -59,22 +61,25 @@ def two_link_model(tmp: Path):
     return vdcgraph.load_robot(path)
 
 
-def step_cost(model, repeats: int = 7, steps: int = 300) -> tuple[float, float]:
-    """(min, median) time of one step + measure [s], in motion (after 1 s of the open-loop input)."""
+def step_cost(model, repeats: int = 7, steps: int = 300) -> tuple[float, float, float]:
+    """(min, median) wall time and min CPU time of one step + measure [s], in motion (after 1 s of the
+    open-loop input). On a shared machine the CPU time (``time.process_time``) is what an unloaded core
+    would take; the wall time includes waiting for the CPU."""
     plant = build_plant(model)
     x = plant.initial_state()
     u = np.zeros(len(plant.input_names))
     u[0] = 0.3
     for _ in range(1000):
         plant.step(x, u)
-    times = []
+    times, cpu = [], []
     for _ in range(repeats):
-        t0 = time.perf_counter()
+        t0, c0 = time.perf_counter(), time.process_time()
         for _ in range(steps):
             plant.measure(x)
             plant.step(x, u)
         times.append((time.perf_counter() - t0) / steps)
-    return float(np.min(times)), float(np.median(times))
+        cpu.append((time.process_time() - c0) / steps)
+    return float(np.min(times)), float(np.median(times)), float(np.min(cpu))
 
 
 def cost(tmp: Path) -> None:
@@ -82,12 +87,12 @@ def cost(tmp: Path) -> None:
     two = two_link_model(tmp)
     print("cost per control step (step + measure), 20 elements and 8 modes per link, 4 substeps:")
     for label, model in (("one link", one), ("two links", two)):
-        lo, med = step_cost(model)
-        print(f"  {label:10s} min {lo * 1e6:7.1f} us   median {med * 1e6:7.1f} us")
-    t0 = time.perf_counter()
+        lo, med, cpu = step_cost(model)
+        print(f"  {label:10s} wall min {lo * 1e6:7.1f} us, median {med * 1e6:7.1f} us;  CPU min {cpu * 1e6:7.1f} us")
+    t0, c0 = time.perf_counter(), time.process_time()
     r = vdcgraph.simulate(two)
-    wall = time.perf_counter() - t0
-    print(f"60 s of the two-link arm: {wall:.1f} s wall (goal < 20 s); tip travelled up to "
+    wall, cpu = time.perf_counter() - t0, time.process_time() - c0
+    print(f"60 s of the two-link arm: {wall:.1f} s wall, {cpu:.1f} s CPU (goal < 20 s); tip travelled up to "
           f"{r.summary['max_tip_travel']:.3f} m, shoulder range {np.ptp(r['shoulder.phi']):.2f} rad, elbow range "
           f"{np.ptp(r['elbow.q']):.2f} rad, peak elbow rate {np.abs(r['elbow.qd']).max():.2f} rad/s")
     print(f"(load average while measuring: {', '.join(f'{v:.1f}' for v in os.getloadavg())})")
