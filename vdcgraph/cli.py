@@ -233,7 +233,32 @@ def describe_text(model: Any) -> str:
         section = getattr(model, key)
         tag = getattr(section, "type", "")
         out.append(f"{key + ':':12s}" + (f"{tag}: " if tag else "") + _fields_text(section))
+    if getattr(model.plant, "model", "small_motion") == "large_motion":
+        out += ["", *_large_motion_geometry(model)]
     return "\n".join(out)
+
+
+def _large_motion_geometry(model: Any) -> list[str]:
+    """The large-motion plant's frames and coordinates at its initial state (straight, at rest)."""
+    import numpy as np
+
+    from vdcgraph.plant import build_plant
+
+    plant = build_plant(model)
+    x = plant.initial_state()
+    rows = [("link", "base [m]", "direction [rad]", "tip [m]", "length [m]")]
+    for i, (name, length) in enumerate(zip(plant.link_names, plant.link_lengths)):
+        ends = plant.link_shape(x, i, np.array([0.0, length]))
+        d = ends[1] - ends[0]
+        rows.append((name, f"({ends[0][0]:.4g}, {ends[0][1]:.4g})", f"{np.arctan2(d[1], d[0]):.4g}",
+                     f"({ends[1][0]:.4g}, {ends[1][1]:.4g})", f"{length:.4g}"))
+    k = sum(1 for c in plant.coordinate_names if ".eta" in c)
+    lines = ["large-motion plant: each link's body frame sits at its base port, tangent to the beam there",
+             f"(true geometry at the initial state; {plant.n_coordinates} coordinates, {k} of them modal):"]
+    lines += _table(rows)
+    lines.append("coordinates: " + ", ".join(c for c in plant.coordinate_names if ".eta" not in c)
+                 + (f", and {k} modal amplitudes" if k else ""))
+    return lines
 
 
 def _table(rows: list[tuple[str, ...]]) -> list[str]:

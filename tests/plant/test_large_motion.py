@@ -267,3 +267,11 @@ def test_csv_driver_on_a_joint_equals_the_sine_driver(tmp_path):
     np.testing.assert_allclose(a["elbow.tau"], b["elbow.tau"], atol=1e-15)
     np.testing.assert_allclose(a["tip.y"], b["tip.y"], atol=1e-12)
     assert np.abs(a["elbow.q"]).max() > 1e-3
+
+
+def test_describe_shows_the_large_motion_geometry(capsys):
+    from vdcgraph.cli import main
+
+    assert main(["describe", str(ROBOTS / "pivot_large_openloop.yaml")]) == 0
+    out = capsys.readouterr().out
+    assert "large-motion plant" in out and "(1.5, 0)" in out and "pin.phi, and 8 modal amplitudes" in out
