@@ -32,7 +32,7 @@ centrifugal and Coriolis terms. Modal damping 2 zeta omega on every elastic coor
 
 Integration: the implicit midpoint rule with ``substeps`` equal steps per control period, the input held
 (zero-order hold), solved by a simplified Newton iteration whose matrix M + h/2 D + h^2/4 K is exact for
-the linear elastic part; iterated to a relative tolerance of 1e-12. It is second order, A-stable (the stiff
+the linear elastic part; iterated to a relative tolerance of 1e-8. It is second order, A-stable (the stiff
 high modes stay bounded), and conserves the energy of the linear part exactly.
 """
 
@@ -51,8 +51,9 @@ from vdcgraph.graph.signals import input_signals, large_motion_sensor_signals
 
 __all__ = ["LargeMotionPlant", "build_large_motion_plant"]
 
-_NEWTON_TOL = 1e-10
+_NEWTON_TOL = 1e-8
 _NEWTON_MAX = 50
+_RHO_FLOOR = 1e-3  # the contraction estimate is never trusted below this
 
 
 @dataclass(frozen=True)
@@ -372,7 +373,9 @@ class LargeMotionPlant:
         factored once per control period (M at its start): the neglected terms (the change of M over the
         period and the derivatives of the velocity terms) are O(h) small, so the iteration contracts fast.
         Its starting value is exact for the linear elastic part. It stops when the correction still to come
-        (the last one times the observed contraction factor) is below ``1e-10 (1 + |v|)`` (2-norms).
+        (the last one times the contraction factor last observed in the period, at least 1e-3) is below
+        ``1e-8 (1 + |v|)`` (2-norms): the first substep of a period makes two or three corrections, the
+        others usually one.
         """
         n = self._n
         hs = self.dt / self.substeps
@@ -384,6 +387,7 @@ class LargeMotionPlant:
         Winv = np.linalg.inv(W)
         K, D = self._K, self._D
         qf, vf = q0, v0  # where F was last evaluated
+        rho = 1.0  # contraction factor of the iteration as last observed in this period
         for _ in range(self.substeps):
             # Predictor: F carried linearly from where it was evaluated to (q0, v0), then the midpoint rule
             # of the linear elastic part solved exactly (so the stiff modes start right).
@@ -398,8 +402,11 @@ class LargeMotionPlant:
                 dv = Winv @ (M @ (v1 - v0) - hs * F)
                 v1 -= dv
                 d = math.sqrt(dv @ dv)
-                # The iteration contracts linearly: d^2 / prev estimates the correction still to come.
-                if (d if prev == math.inf else min(d, d * d / prev)) <= _NEWTON_TOL * (1.0 + math.sqrt(v1 @ v1)):
+                if prev < math.inf:
+                    rho = max(d / prev, _RHO_FLOOR)
+                # The iteration contracts linearly: rho * d estimates the correction still to come, with rho
+                # as last observed in this period (unknown, taken as 1, until two corrections were made).
+                if min(d, rho * d) <= _NEWTON_TOL * (1.0 + math.sqrt(v1 @ v1)):
                     break
                 prev = d
             else:
