@@ -25,7 +25,7 @@ import numpy as np
 import scipy.linalg
 from numpy.typing import NDArray
 
-from vdcgraph.fem.hermite import element_mass, element_stiffness, field_matrix, hermite_basis
+from vdcgraph.fem.hermite import field_matrix, hermite_basis, link_matrices
 
 __all__ = ["ClampedModes", "clamped_modes"]
 
@@ -97,14 +97,7 @@ def clamped_modes(rho: float, EI: float, length: float, n_elements: int, n_modes
     """
     n_el = int(n_elements)
     h = length / n_el
-    n = 2 * (n_el + 1)
-    M = np.zeros((n, n))
-    K = np.zeros((n, n))
-    Me, Ke = element_mass(rho, h), element_stiffness(EI, h)
-    for e in range(n_el):
-        sl = slice(2 * e, 2 * e + 4)
-        M[sl, sl] += Me
-        K[sl, sl] += Ke
+    M, K = link_matrices(rho, EI, length, n_el)
     # Clamp node 0 (w(0) = w'(0) = 0 in the tangent frame).
     M, K = M[2:, 2:], K[2:, 2:]
     lam, V = scipy.linalg.eigh(K, M)
