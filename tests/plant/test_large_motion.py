@@ -196,8 +196,9 @@ def test_energy_conserved_spinning_deflected_link():
     assert worst < 1e-6, worst
 
 
-def test_energy_conserved_free_floating_spacecraft():
-    """Free base, rigid hub, links pointing both ways: spin and deflection keep the energy (1 s)."""
+def test_energy_and_momentum_conserved_free_floating_spacecraft():
+    """Free base, rigid hub, links pointing both ways: spin, drift and deflection keep the energy, the linear
+    momentum and the angular momentum about the fixed origin (1 s)."""
     model = vdcgraph.load_robot(ROBOTS / "spacecraft.yaml").with_overrides(
         controller={"type": "open_loop"}, plant={"model": "large_motion", "link_modes": 4, "zeta": 0.0})
     plant = build_plant(model)
@@ -207,10 +208,19 @@ def test_energy_conserved_free_floating_spacecraft():
     x[n + plant.index("base.x")] = 0.2
     x[plant.index("left.eta1")] = 0.02
     x[plant.index("right.eta2")] = -0.005
-    e0 = plant.energy(x)
+    ix, iy, ip = plant.index("base.x"), plant.index("base.y"), plant.index("base.phi")
+
+    def momenta(x):
+        M, _, _ = plant.dynamics(x[:n], x[n:])
+        p = M @ x[n:]  # conjugate to the base's x, y (cyclic) and to its angle about the base point
+        return np.array([p[ix], p[iy], p[ip] + x[ix] * p[iy] - x[iy] * p[ix]])
+
+    e0, p0 = plant.energy(x), momenta(x)
     for _ in range(1000):
         plant.step(x, np.zeros(len(plant.input_names)))
     assert abs(plant.energy(x) / e0 - 1.0) < 1e-8
+    assert x[ix] > 0.1 and x[ip] > 0.3  # it did drift (0.2 m/s) and turn (0.5 rad/s) for 1 s
+    np.testing.assert_allclose(momenta(x), p0, rtol=0, atol=1e-8 * np.abs(p0).max())
 
 
 # -------------------------------------------------------------------------------- the description
