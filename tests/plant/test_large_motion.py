@@ -248,11 +248,22 @@ def test_large_motion_with_vdc_controller_is_refused(tmp_path):
     assert "plant.model" in str(err.value) and "open_loop" in str(err.value) and ":" in str(err.value).split()[0]
 
 
-def test_disturbances_on_the_large_motion_plant_are_refused(tmp_path):
-    text = TWO_LINK + "disturbances:\n  push: {port: tip.B, force: {type: constant, value: 0.1}}\n"
-    with pytest.raises(ConfigError) as err:
-        vdcgraph.load_robot(_write(tmp_path, text))
-    assert "robot.yaml:23:3:" in str(err.value) and "disturbances" in str(err.value)
+def test_external_loads_in_the_small_motion_limit_equal_the_linear_plant(tmp_path):
+    """A tip force and moment (disturbances:) act on the large-motion plant as on the linear one."""
+    text = (ROBOTS / "pivot_large_openloop.yaml").read_text().replace("amplitude: 2.637034926",
+                                                                     "amplitude: 0.002637034926")
+    quiet = vdcgraph.simulate(vdcgraph.load_robot(_write(tmp_path, text)), duration=1.0)
+    text += ("disturbances:\n  push: {port: tip.B, force: {type: sine, amplitude: 0.002, frequency: 3}, "
+             "moment: {type: constant, value: -0.0005}}\n")
+    model = vdcgraph.load_robot(_write(tmp_path, text)).with_overrides(simulation={"duration": 1.0})
+    big = vdcgraph.simulate(model)
+    lin = vdcgraph.simulate(model.with_overrides(plant={"model": "small_motion"}))
+    assert _rel(quiet["tip.y"], big["tip.y"]) > 0.05  # the loads matter (12 % of the tip motion in 1 s)
+    # A step moment at the tip excites every mode: the clamped-mode basis and the midpoint rule converge
+    # more slowly there than for the pin torque alone.
+    assert _rel(big["tip.y"], lin["yl"]) < 1e-4
+    assert _rel(big["pin.phi"], lin["yp0"]) < 5e-4
+    assert _rel(big["tip.angle"], lin["ypl"]) < 1e-3
 
 
 def test_torque_for_a_non_joint_is_a_located_error(tmp_path):

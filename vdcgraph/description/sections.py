@@ -569,7 +569,7 @@ SECTION_CLASSES: dict[str, Any] = {
 
 def check_sections(sections: dict[str, Any], nodes: dict[str, YNode | None], ctx: Context) -> None:
     """Rules across sections: every filter cutoff below the Nyquist frequency 1 / (2 dt); the large-motion
-    plant with an open-loop driver only, and without external loads."""
+    plant with an open-loop driver only."""
     sim, ctrl, plant = sections.get("simulation"), sections.get("controller"), sections.get("plant")
     if (isinstance(plant, PlantConfig) and plant.model == "large_motion"
             and isinstance(ctrl, VdcControllerConfig)):
@@ -578,12 +578,6 @@ def check_sections(sections: dict[str, Any], nodes: dict[str, YNode | None], ctx
         ctx.error(where, "plant.model",
                   "'large_motion' runs in open loop only for now: the VDC law for frames that turn is not "
                   "written yet (got controller type 'vdc'); use controller: {type: open_loop}")
-    loads = sections.get("disturbances")
-    if isinstance(plant, PlantConfig) and plant.model == "large_motion" and loads not in (None, INVALID) and loads:
-        dnode = nodes.get("disturbances")
-        ctx.error(dnode, "disturbances",
-                  f"are applied by the small-motion plant only (got {len(loads)} with plant.model 'large_motion'); "
-                  "drive the robot's actuators in open loop instead, or use the small-motion plant")
     if sim is INVALID or ctrl is INVALID or sim is None or not isinstance(ctrl, VdcControllerConfig):
         return
     nyquist = 0.5 / sim.dt

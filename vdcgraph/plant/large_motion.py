@@ -162,6 +162,8 @@ class LargeMotionPlant:
     _ws_A: NDArray[np.float64] = field(default_factory=lambda: np.zeros((0, 2, 0)))  # workspace
     _ws_qv: NDArray[np.float64] = field(default_factory=lambda: np.zeros((2, 0)))  # workspace
 
+    takes_loads: bool = True  # external loads enter step() as extra held inputs, after input_names
+
     # ------------------------------------------------------------------------------------------ sizes
 
     @property
@@ -378,6 +380,8 @@ class LargeMotionPlant:
         others usually one.
         """
         n = self._n
+        if u.size < len(self._inputs):  # no external loads given: they are zero
+            u = np.concatenate((u, np.zeros(len(self._inputs) - u.size)))
         hs = self.dt / self.substeps
         q0 = x[:n].copy()
         v0 = x[n:].copy()
@@ -615,8 +619,13 @@ def build_large_motion_plant(model: Any, dt: float | None = None) -> LargeMotion
     for i, row in enumerate(a_rows):
         for c, v in row.items():
             a[i, c] += v
-    # Ports whose Jacobian someone reads: the input port of every body and link, and every force input.
-    read_ports = {obj.port_in for kind, obj in ops} | {root[0]}
+    # Ports whose Jacobian someone reads: the input port of every body and link (actuators act there), and
+    # the ports of external loads (``disturbances:``).
+    load_ports = []
+    for load in (getattr(model, "disturbances", None) or {}).values():
+        name, _, port = load.port.rpartition(".")
+        load_ports.append(ports[(model.index(name), port)])
+    read_ports = {obj.port_in for kind, obj in ops} | {root[0]} | set(load_ports)
     done = []
     for L in links:
         c0, c1 = int(L.cols[0]), int(L.cols[-1]) + 1
@@ -665,6 +674,11 @@ def build_large_motion_plant(model: Any, dt: float | None = None) -> LargeMotion
             inputs.append(("moment", ports[(sub.index, sub.base_port)]))
         else:
             raise AssertionError(sig.quantity)
+
+    # External loads (``disturbances:``), after the actuators: a lateral force along the port frame's y axis
+    # (it turns with the port) and a moment, in the order the runner samples them.
+    for p_load in load_ports:
+        inputs += [("force", p_load), ("moment", p_load)]
 
     sig_out = large_motion_sensor_signals(model)
     by_sub = {L.sub: L for L in links}

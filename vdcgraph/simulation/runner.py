@@ -78,6 +78,9 @@ def simulate(
     noisy = not (ideal_sensors or sensors.ideal)
     noise = sensors.noise(n) if noisy else None
     load_G, load_values = _disturbances(model, P, t)
+    loads_in_step = load_G is None and load_values.shape[1] > 0
+    n_u = len(P.input_names)
+    u_all = np.zeros(n_u + load_values.shape[1])
     x = P.initial_state()
     s = C.initial_state(P.measure(x))
     meas_log = np.zeros((n, len(P.sensor_names)))
@@ -112,7 +115,12 @@ def simulate(
             snaps_k.append(k)
             snaps_x.append(x.copy())
             snaps_s.append(s.copy())
-        step(x, u)
+        if loads_in_step:
+            u_all[:n_u] = u
+            u_all[n_u:] = load_values[k]
+            step(x, u_all)
+        else:
+            step(x, u)
         if load_G is not None:
             x += load_G @ load_values[k]  # external loads: the plant feels them, the controller does not
         if progress is not None and k % report == 0:
@@ -145,17 +153,22 @@ def simulate(
 
 def _disturbances(model: Any, P: Any, t: np.ndarray) -> tuple[np.ndarray | None, np.ndarray]:
     """The plant's response matrix to every declared external load and the loads' held samples
-    ``[f_1, m_1, f_2, m_2, ...]`` at the control instants (``None`` when there are none)."""
+    ``[f_1, m_1, f_2, m_2, ...]`` at the control instants (``None`` when there are none, or when the plant
+    takes them as extra inputs of its step: the large-motion plant)."""
     loads = getattr(model, "disturbances", None) or {}
     if not loads:
         return None, np.zeros((t.size, 0))
     from vdcgraph.control.open_loop import sample_signal
 
-    blocks, values = [], []
+    values = []
+    for load in loads.values():
+        values += [sample_signal(load.force, t), sample_signal(load.moment, t)]
+    if getattr(P, "takes_loads", False):  # a nonlinear plant applies them inside its step, as held inputs
+        return None, np.column_stack(values)
+    blocks = []
     for load in loads.values():
         name, _, port = load.port.rpartition(".")
         blocks.append(P.load_input(model.index(name), port))
-        values += [sample_signal(load.force, t), sample_signal(load.moment, t)]
     return np.hstack(blocks), np.column_stack(values)
 
 
