@@ -11,16 +11,25 @@ from typing import Any
 
 __version__ = "0.1.0"
 
-__all__ = ["__version__", "load_robot", "simulate", "stability", "sweep", "ConfigError", "DivergenceError"]
+__all__ = ["__version__", "load_robot", "load_robot_text", "simulate", "stability", "audit", "modes", "sweep",
+           "ConfigError", "DivergenceError"]
 
 _LAZY = {
     "load_robot": ("vdcgraph.description", "load_robot"),
+    "load_robot_text": ("vdcgraph.description", "load_robot_text"),
     "simulate": ("vdcgraph.simulation", "simulate"),
     "stability": ("vdcgraph.analysis.stability", "stability"),
+    "audit": ("vdcgraph.analysis.audit", "audit"),
+    "modes": ("vdcgraph.plant", "natural_frequencies"),
     "sweep": ("vdcgraph.sweeps.engine", "sweep"),
     "ConfigError": ("vdcgraph.errors", "ConfigError"),
     "DivergenceError": ("vdcgraph.errors", "DivergenceError"),
 }
+
+
+def __dir__() -> list[str]:
+    # What a user can call, not the module's plumbing.
+    return sorted(__all__)
 
 
 def __getattr__(name: str) -> Any:
