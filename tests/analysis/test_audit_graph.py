@@ -140,3 +140,27 @@ def test_marching_graph_robot_audits():
     assert weld.verdict == "pass", weld.reason
     one = audit(vdcgraph.load_robot("system1_robust").with_overrides(**march), 6.0, mesh_study=False)
     assert r.check("outer.base.T").value == pytest.approx(one.check("outer.base.T").value, abs=0.02)
+
+
+def _system2_halves(cutoff: float):
+    """System II (Table 1, robust law) cut into two welded 3.4 m halves."""
+    from vdcgraph.description import load_robot_text
+
+    text = vdcgraph.load_robot("system2_robust").source_text
+    text = text.replace("  link:\n", "  half1:\n").replace("length: 6.8 ", "length: 3.4 ").replace(
+        "sections: 100 ", "sections: 50  ")
+    half2 = "  half2: {type: flexible_link, rho: 11.8, EI: 1.08e7, length: 3.4, sections: 50, k_v: 0}\n"
+    text = text.replace("  tip:\n", half2 + "  tip:\n", 1)
+    text = text.replace("[base.T, link.B]", "[base.T, half1.B]").replace(
+        "[link.T, tip.B]", "[half1.T, half2.B]\n  - [half2.T, tip.B]")
+    return load_robot_text(text, "system2_halves.yaml").with_overrides(controller={"jet_cutoff": cutoff})
+
+
+def test_tip_cut_mismatch_is_the_jet_filter():
+    """System II's large integral gain k_mI makes the end effector's unfiltered tip wrench and the one the
+    series field takes (through the jet filter) differ: a warn whose cause is named, and which shrinks as
+    the jet filter's cutoff rises (the cause made to go away)."""
+    lo = audit(_system2_halves(5.0), 3.0, mesh_study=False).check("cut.half2.T->tip.B")
+    hi = audit(_system2_halves(20.0), 3.0, mesh_study=False).check("cut.half2.T->tip.B")
+    assert lo.verdict == "warn" and "jet filter" in lo.reason, lo.reason
+    assert hi.value < 0.5 * lo.value, (hi.value, lo.value)

@@ -691,6 +691,14 @@ def evaluate_graph(f: Any) -> tuple[list[Check], dict[str, np.ndarray], dict[str
         if v != "pass" and wr > 0.5:
             reason += (f" The {up} side's required {comp} is not the {dn} side's: a wrong required wrench in the "
                        "controller (sign or gain) at this port.")
+        elif v != "pass" and cut["down_type"] == "end_effector" and f.info.get("propagation") == "series":
+            # A known cause, not a broken law: the series field takes its tip values through the jet filter
+            # (f_c), the end effector's (47)-(50) are the unfiltered ones. tests/analysis/test_audit_graph.py
+            # shows the mismatch shrink as jet_cutoff rises.
+            v = "warn"
+            reason += (" Cause: the jet filter: the series field takes the tip's required velocity and wrench "
+                       f"through the jet filter (cutoff {f.info.get('jet_cutoff', 0.0):g} Hz), the end "
+                       "effector's (47)-(50) are unfiltered; a higher jet_cutoff shrinks it.")
         checks.append(Check(f"cut.{cut['id']}", "cut", cut["id"], v, max(wr, pw), {**TOLERANCES["cut_wrench"]},
                             reason, {"wrench_rel_f": errs[0], "wrench_rel_m": errs[1], "velocity_rel": verr,
                                      "power_rel": pw, "abs_J": float(np.abs(dW).max()),

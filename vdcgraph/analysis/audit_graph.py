@@ -463,7 +463,7 @@ def compute_graph_flows(model: Any, plant: Any, controller: Any, data: GraphData
     phys: dict[str, Port] = {}  # "sub.B" -> actual base wrench from the physics of what lies downstream
     own: dict[str, dict[str, Any]] = {}  # per link / body: its budget pieces
     info: dict[str, Any] = {"n_modes_plant": nm, "n_modes_mesh": int(asm.M.shape[0]), "propagation": src.method,
-                            "series_order": src.K}
+                            "series_order": src.K, "jet_cutoff": src.cutoff}
 
     # ---- flexible links: the required field on the plant's nodes, one Hermite discretization
     for mesh in asm.links:
