@@ -502,16 +502,15 @@ def _sweep_args(p: argparse.ArgumentParser) -> None:
     p.add_argument("--quiet", action="store_true", help="print nothing but errors")
 
 
-class _SweepProgress:
+class _SweepProgress(_ProgressBar):
     """``progress(done, failed, total)``: a bar with points done, failed and the time left."""
 
     def __init__(self, stream: Any) -> None:
         import time
 
-        self.stream = stream
+        super().__init__(stream)
         self.t0 = time.monotonic()
         self.first: int | None = None
-        self.open = False
 
     def __call__(self, done: int, failed: int, total: int) -> None:
         import time
@@ -527,12 +526,6 @@ class _SweepProgress:
         self.stream.write(text)
         self.stream.flush()
         self.open = True
-
-    def close(self) -> None:
-        if self.open:
-            self.stream.write("\n")
-            self.stream.flush()
-            self.open = False
 
 
 @command(

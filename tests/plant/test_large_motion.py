@@ -157,7 +157,7 @@ def test_rigid_limit_equals_closed_form_two_link_arm(tmp_path):
     I, h = m * L**2 / 3, m * L**2 / 2
 
     def rhs(_t, s):
-        th, q, thd, qd = s
+        _th, q, thd, qd = s
         Mm = np.array([[2 * I + m * L**2 + 2 * h * np.cos(q), I + h * np.cos(q)], [I + h * np.cos(q), I]])
         f = np.array([tau1 + h * np.sin(q) * (2 * thd * qd + qd**2), tau2 - h * np.sin(q) * thd**2])
         return np.concatenate([[thd, qd], np.linalg.solve(Mm, f)])

@@ -487,7 +487,7 @@ def test_large_motion_view_draws_the_true_geometry(large):
     last = np.array([np.asarray(s[0][-1], dtype=float) for s in strips])  # the tip of link2, screen coords
     tip = np.stack([run["tip.x"][k], -run["tip.y"][k]], axis=1)  # up is +y: the screen flips y
     np.testing.assert_allclose(last, tip, atol=1e-5)
-    jstep, jpos = _temporal(path, "/robot/elbow/marker", "Points2D:positions")
+    _jstep, jpos = _temporal(path, "/robot/elbow/marker", "Points2D:positions")
     first2 = np.array([np.asarray(s[0][0], dtype=float) for s in strips])  # link2's base is at the elbow
     np.testing.assert_allclose(np.array([np.asarray(p[0], dtype=float) for p in jpos]), first2, atol=1e-5)
     # Along the link: the deviation from the chord is 500 x the plant's.

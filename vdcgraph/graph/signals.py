@@ -84,16 +84,20 @@ def _unlocked(sub: Any) -> bool:
     return not bool(getattr(sub.params, "locked", False))
 
 
-def sensor_signals(model: Any) -> tuple[Signal, ...]:
-    """The measured signals of ``model``, in the plant's (and the controller's) order."""
+def _link_signals(model: Any) -> tuple[list[Signal], list[Any], list[Any]]:
+    """Every link's ``y0, yp0, yl, ypl`` (bare names for a lone link: the module notes' one exception), and
+    the unlocked joints and the rigid bodies, in base-to-tip order."""
     links = _ordered(model, "flexible_link")
     joints = [j for j in _ordered(model, "revolute_joint") if _unlocked(j)]
     bodies = _ordered(model, "rigid_body")
     bare = len(links) == 1 and not joints and not bodies
-    out: list[Signal] = []
-    for s in links:
-        for q in LINK_SENSORS:
-            out.append(Signal(q if bare else f"{s.name}.{q}", s.index, q, _UNITS[q]))
+    out = [Signal(q if bare else f"{s.name}.{q}", s.index, q, _UNITS[q]) for s in links for q in LINK_SENSORS]
+    return out, joints, bodies
+
+
+def sensor_signals(model: Any) -> tuple[Signal, ...]:
+    """The measured signals of ``model``, in the plant's (and the controller's) order."""
+    out, joints, bodies = _link_signals(model)
     for s in joints:
         out.append(Signal(f"{s.name}.q", s.index, "q", "rad"))
     for s in bodies:
@@ -104,14 +108,7 @@ def sensor_signals(model: Any) -> tuple[Signal, ...]:
 
 def large_motion_sensor_signals(model: Any) -> tuple[Signal, ...]:
     """The measured signals of ``model`` under the large-motion plant, in order (see the module notes)."""
-    links = _ordered(model, "flexible_link")
-    joints = [j for j in _ordered(model, "revolute_joint") if _unlocked(j)]
-    bodies = _ordered(model, "rigid_body")
-    bare = len(links) == 1 and not joints and not bodies
-    out: list[Signal] = []
-    for s in links:
-        for q in LINK_SENSORS:
-            out.append(Signal(q if bare else f"{s.name}.{q}", s.index, q, _UNITS[q]))
+    out, joints, bodies = _link_signals(model)
     for s in joints:
         for q in ("q", "qd"):
             out.append(Signal(f"{s.name}.{q}", s.index, q, _UNITS[q]))
