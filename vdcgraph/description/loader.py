@@ -15,12 +15,15 @@ from dataclasses import dataclass, field, replace
 from pathlib import Path
 from typing import Any
 
+from vdcgraph.description.limits import check_limits, subsystem_table
 from vdcgraph.description.schema import INVALID, Context, Integer, Text, did_you_mean, join_path
 from vdcgraph.description.sections import SECTION_SPECS, OpenLoopControllerConfig, TaskConfig, check_sections
 from vdcgraph.description.yaml_source import YMap, YNode, YScalar, YSeq, parse_yaml
 from vdcgraph.errors import ConfigError, Location
 
 __all__ = [
+    "MAX_FILE_BYTES",
+    "NAME_PATTERN",
     "SCHEMA_VERSION",
     "TOP_LEVEL_KEYS",
     "ConnectionEntry",
@@ -28,8 +31,10 @@ __all__ = [
     "SubsystemEntry",
     "bundled_robot_path",
     "bundled_robots",
+    "read_bytes_limited",
     "read_description",
     "read_source",
+    "source_hash",
     "resolve_robot_path",
     "resolve_task",
 ]
@@ -38,6 +43,10 @@ SCHEMA_VERSION = 1
 TOP_LEVEL_KEYS = ("schema_version", "name", "description", "subsystems", "connections",
                   "task", "controller", "plant", "sensors", "simulation", "disturbances")
 _NAME_RE = re.compile(r"^[A-Za-z_][A-Za-z0-9_]*$")
+NAME_PATTERN = re.compile(r"^[A-Za-z0-9][A-Za-z0-9_.-]{0,63}$")
+"""What a robot's ``name`` may be: it names the default output folder ``runs/<name>``, so it is one safe
+path component (letters, digits, ``_ . -``, not starting with ``.`` or ``-``; so never ``..``, ``/``, a
+NUL byte or an absolute path) of at most 64 characters (file systems refuse components beyond 255 bytes)."""
 
 
 @dataclass(frozen=True)
@@ -138,12 +147,14 @@ def bundled_robot_path(name: str) -> Path:
 
 def resolve_robot_path(path_or_name: str | Path) -> Path:
     """An existing file as given, else a bundled robot if the argument is a bare name."""
+    text = str(path_or_name)
+    if "\0" in text:
+        raise ConfigError(f"{text!r}: a file name cannot hold a NUL byte")
     p = Path(path_or_name)
     if p.exists():
         if p.is_dir():
             raise ConfigError(f"{p}: is a directory, not a robot file")
         return p
-    text = str(path_or_name)
     if "/" not in text and "\\" not in text:
         try:
             return bundled_robot_path(text)
@@ -154,12 +165,49 @@ def resolve_robot_path(path_or_name: str | Path) -> Path:
                       f"{', '.join(known) or 'none'})", path=text)
 
 
-def read_source(path: Path, display: str) -> tuple[str, bytes]:
-    """The text and bytes of a robot file, with located errors for unreadable or non-UTF-8 files."""
+MAX_FILE_BYTES = 1024 * 1024
+"""Largest robot file read [bytes]: the bundled ones are 2 to 5 KB; 1 MB is far beyond any hand-written
+robot and bounds what the YAML parser and the error messages ever hold."""
+
+
+def read_bytes_limited(path: Path, display: str, limit: int = MAX_FILE_BYTES, what: str = "file") -> bytes:
+    """The bytes of a regular file of at most ``limit`` bytes, or a one-line ConfigError.
+
+    The file is opened without blocking and checked with ``fstat`` before anything is read, so that a
+    FIFO (which would block), a device such as ``/dev/zero`` (which never ends) or a folder is refused at
+    once; at most ``limit + 1`` bytes are read, so a file that grows meanwhile cannot exhaust memory.
+    """
+    import os
+    import stat
+
     try:
-        data = path.read_bytes()
+        fd = os.open(path, os.O_RDONLY | getattr(os, "O_NONBLOCK", 0))
+    except (OSError, ValueError) as exc:  # ValueError: a NUL byte in the path
+        raise ConfigError(f"{display}: cannot be read ({getattr(exc, 'strerror', None) or exc})") from None
+    try:
+        st = os.fstat(fd)
+        if not stat.S_ISREG(st.st_mode):
+            kind = ("a directory" if stat.S_ISDIR(st.st_mode) else "a FIFO" if stat.S_ISFIFO(st.st_mode)
+                    else "a device" if stat.S_ISCHR(st.st_mode) or stat.S_ISBLK(st.st_mode)
+                    else "a socket" if stat.S_ISSOCK(st.st_mode) else "not a regular file")
+            raise ConfigError(f"{display}: is {kind}, not a regular {what}")
+        if st.st_size > limit:
+            raise ConfigError(f"{display}: is {st.st_size} bytes; a {what} is at most {limit} bytes")
+        with os.fdopen(fd, "rb", closefd=False) as fh:
+            data = fh.read(limit + 1)
     except OSError as exc:
         raise ConfigError(f"{display}: cannot be read ({exc.strerror or exc})") from None
+    finally:
+        os.close(fd)
+    if len(data) > limit:
+        raise ConfigError(f"{display}: is more than {limit} bytes; a {what} is at most {limit} bytes")
+    return data
+
+
+def read_source(path: Path, display: str) -> tuple[str, bytes]:
+    """The text and bytes of a robot file, with located errors for unreadable, special, oversized or
+    non-UTF-8 files (see :func:`read_bytes_limited`)."""
+    data = read_bytes_limited(path, display, what="robot file")
     try:
         return data.decode("utf-8-sig"), data
     except UnicodeDecodeError as exc:
@@ -167,6 +215,16 @@ def read_source(path: Path, display: str) -> tuple[str, bytes]:
         col = exc.start - (data.rfind(b"\n", 0, exc.start) + 1) + 1
         raise ConfigError(f"is not UTF-8 text (byte 0x{data[exc.start]:02x})", Location(display, line, col)) \
             from None
+
+
+def source_hash(text: str) -> str:
+    """SHA-256 of a robot's text as UTF-8, without a byte-order mark.
+
+    It is the hash of the file's bytes for a file without a BOM (``sha256sum`` agrees), and the same for
+    the file with a BOM, so that a run's ``robot.yaml`` (written from the text) hashes to the hash of the
+    file the run was made from either way.
+    """
+    return hashlib.sha256(text.removeprefix("\ufeff").encode("utf-8", "surrogatepass")).hexdigest()
 
 
 # ------------------------------------------------------------------------------------------- reading
@@ -185,7 +243,7 @@ def read_description(text: str, file: str, *, source_path: str = "", data: bytes
     source_path : str
         Absolute path of the file ('' for text not read from a file).
     data : bytes, optional
-        The file's bytes (hashed); ``text`` encoded as UTF-8 when omitted.
+        The file's bytes. Not hashed: the hash is over ``text`` (see :func:`source_hash`).
     base_dir : str, optional
         Directory relative paths (CSV signals) are resolved from; the current directory when omitted.
 
@@ -200,9 +258,8 @@ def read_description(text: str, file: str, *, source_path: str = "", data: bytes
     ConfigError
         At once for a YAML syntax error or a document that is not a mapping.
     """
-    raw = data if data is not None else text.encode("utf-8")
     desc = RobotDescription(file=file, source_path=source_path, source_text=text,
-                            source_hash=hashlib.sha256(raw).hexdigest())
+                            source_hash=source_hash(text))
     ctx = Context(file, base_dir)
     tree, dup_errors = parse_yaml(text, file)
     ctx.extend(dup_errors)
@@ -236,6 +293,11 @@ def read_description(text: str, file: str, *, source_path: str = "", data: bytes
         desc.name = name if name is not INVALID else ""
         if name is not INVALID and not name.strip():
             ctx.error(node, "name", "must not be empty")
+        elif name is not INVALID and not NAME_PATTERN.match(name):
+            shown = name if len(name) <= 40 else name[:40] + f"... ({len(name)} characters)"
+            ctx.error(node, "name", "must be a plain name of at most 64 letters, digits, '_', '.' or '-', "
+                                    "not starting with '.' or '-': it names the output folder runs/<name> "
+                                    f"(got {shown!r})")
     node = tree.items.get("description")
     if node is not None:
         d = Text().convert(node, "description", ctx)
@@ -250,6 +312,7 @@ def read_description(text: str, file: str, *, source_path: str = "", data: bytes
         desc.sections[key] = spec.convert(node, key, ctx)
     check_sections(desc.sections, desc.section_nodes, ctx)
     _check_disturbance_ports(desc, types, ctx)
+    check_limits(desc.sections, desc.section_nodes, subsystem_table(desc.subsystems), ctx)
     task = desc.sections.get("task")
     if task is not INVALID and all(s.type is not None for s in desc.subsystems):
         desc.sections["task"] = resolve_task(task, {s.name: s.type for s in desc.subsystems},

@@ -34,6 +34,7 @@ from vdcgraph.errors import ConfigError, ConfigErrors, Location
 
 __all__ = [
     "INVALID",
+    "MAX_MAGNITUDE",
     "REQUIRED",
     "Boolean",
     "Context",
@@ -66,6 +67,12 @@ INVALID: Any = _Sentinel("INVALID")
 """Returned by a conversion that failed (its errors are in the context)."""
 REQUIRED: Any = _Sentinel("REQUIRED")
 """Default of a field that must be given."""
+
+MAX_MAGNITUDE = 1e12
+"""Largest magnitude of any number in a robot file, unless its field declares tighter bounds. Every
+physical value of a robot is far below it (EI of a bridge girder is about 1e11 N m^2), and its products
+with the others (EI / h^3 of an element, a gain times a velocity, squared errors) stay far from the
+1.8e308 where doubles overflow."""
 
 _NUMBER_RE = re.compile(r"^[-+]?(?:[0-9][0-9_]*\.?[0-9_]*|\.[0-9][0-9_]*)(?:[eE][-+]?[0-9]+)?$")
 _BOOL_HINT = "YAML 1.1 reads yes/no/on/off/true/false as booleans"
@@ -193,11 +200,16 @@ class _Bounded(Kind):
 
 
 class Number(_Bounded):
-    """A real number (ints are accepted; ``1e-3``-style plain strings are read as numbers)."""
+    """A real number (ints are accepted; ``1e-3``-style plain strings are read as numbers).
 
-    def __init__(self, *, finite: bool = True, **bounds: Any) -> None:
+    Beyond its own bounds, a finite number is at most ``magnitude`` (default :data:`MAX_MAGNITUDE`) in
+    absolute value.
+    """
+
+    def __init__(self, *, finite: bool = True, magnitude: float = MAX_MAGNITUDE, **bounds: Any) -> None:
         super().__init__(**bounds)
         self.finite = finite
+        self.magnitude = magnitude
 
     def describe(self) -> str:
         b = self.bounds_text()
@@ -234,7 +246,11 @@ class Number(_Bounded):
             return v
         if self.finite and not math.isfinite(v):
             return ctx.error(node, path, f"must be a finite number (got {_got(node)})")
-        return self.check_bounds(v, node, path, ctx)
+        v = self.check_bounds(v, node, path, ctx)
+        if v is not INVALID and self.finite and abs(v) > self.magnitude:
+            return ctx.error(node, path, f"must be at most {fmt(self.magnitude)} in magnitude, far beyond any "
+                                         f"robot's values, whose products would overflow (got {_got(node)})")
+        return v
 
 
 class Integer(_Bounded):

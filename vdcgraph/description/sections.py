@@ -28,6 +28,7 @@ from vdcgraph.description.schema import (
     join_path,
     param,
 )
+from vdcgraph.description.limits import MAX_ELEMENTS, MAX_FILTER_ORDER, MAX_SERIES_ORDER, MAX_SUBSTEPS
 from vdcgraph.description.yaml_source import YMap, YNode
 
 __all__ = [
@@ -182,7 +183,7 @@ class FilteredDamper:
     """
 
     type: Literal["filtered"] = "filtered"
-    order: int = param("int", default=4, ge=1, doc="cascaded first-order low-passes")
+    order: int = param("int", default=4, ge=1, le=MAX_FILTER_ORDER, doc="cascaded first-order low-passes")
     cutoff: float = param("float", default=10.0, gt=0, unit="Hz", doc="cutoff of each low-pass")
 
 
@@ -201,7 +202,7 @@ class Lowpass:
         [Hz] > 0. Default 5.
     """
 
-    order: int = param("int", default=4, ge=1, doc="filter order")
+    order: int = param("int", default=4, ge=1, le=MAX_FILTER_ORDER, doc="filter order")
     cutoff: float = param("float", default=5.0, gt=0, unit="Hz", doc="cutoff")
 
 
@@ -350,7 +351,7 @@ class VdcControllerConfig:
     type: Literal["vdc"] = "vdc"
     propagation: str = param("str", default="series", choices=("marching", "series"),
                              doc="tip-to-base propagation")
-    series_order: int = param("int", default=2, ge=1, doc="series truncation K")
+    series_order: int = param("int", default=2, ge=1, le=MAX_SERIES_ORDER, doc="series truncation K")
     jet_cutoff: float = param("float", default=5.0, gt=0, unit="Hz", doc="jet filter cutoff f_c")
     base_force_law: str = param("str", default="velocity", choices=("velocity", "position"),
                                 doc="form of the base force law")
@@ -446,16 +447,20 @@ class PlantConfig:
         Default true.
     """
 
-    elements: int = param("int", default=20, ge=1, doc="beam elements per flexible link")
+    elements: int = param("int", default=20, ge=1, le=MAX_ELEMENTS, doc="beam elements per flexible link")
     flexible_modes: int | str = param(OneOf(Text(("all",)), Integer(ge=0)), default="all",
                                       doc="flexible modes kept")
-    zeta: float = param("float", default=0.0, ge=0, doc="modal damping ratio")
-    EI_scale: float = param("float", default=1.0, gt=0, doc="plant EI / model EI")
-    rho_scale: float = param("float", default=1.0, gt=0, doc="plant rho / model rho")
+    # Real structures have zeta of 0.001 to 0.1; beyond 10 a mode is overdamped past any meaning. The
+    # scales stay within 1e6 either way so that a plant differs from its model, not from physics.
+    zeta: float = param("float", default=0.0, ge=0, le=10, doc="modal damping ratio")
+    EI_scale: float = param("float", default=1.0, gt=0, ge=1e-6, le=1e6, doc="plant EI / model EI")
+    rho_scale: float = param("float", default=1.0, gt=0, ge=1e-6, le=1e6, doc="plant rho / model rho")
     model: str = param("str", default="small_motion", choices=PLANT_MODELS, doc="plant formulation")
-    link_modes: int | str = param(OneOf(Text(("all",)), Integer(ge=1)), default=8,
+    # A link's mesh has 2 x elements modes; each implicit-midpoint substep is a nonlinear solve per period.
+    link_modes: int | str = param(OneOf(Text(("all",)), Integer(ge=1, le=2 * MAX_ELEMENTS)), default=8,
                                   doc="large motion: clamped-free modes per link")
-    substeps: int = param("int", default=4, ge=1, doc="large motion: implicit-midpoint steps per period")
+    substeps: int = param("int", default=4, ge=1, le=MAX_SUBSTEPS,
+                          doc="large motion: implicit-midpoint steps per period")
     centrifugal_stiffening: bool = param("bool", default=True, doc="large motion: spin stiffens the links")
 
 
@@ -500,7 +505,7 @@ class SensorConfig:
 
     noise: NoiseConfig = param(Spec.from_dataclass(NoiseConfig), default=NoiseConfig(), doc="noise std devs")
     quantization: float = param("float", default=0.0, ge=0, doc="quantization step")
-    seed: int = param("int", default=0, ge=0, doc="noise seed")
+    seed: int = param("int", default=0, ge=0, le=2**63 - 1, doc="noise seed")
 
 
 def _check_simulation(values: dict, node: YMap, path: str, ctx: Context) -> None:

@@ -9,8 +9,13 @@ their raw text and whether they were quoted, so that the schema layer can
 - notice ``yes``/``no``/``on``/``off`` read as booleans where a number or a string is wanted,
 - quote the value exactly as the user wrote it in an error message.
 
-Duplicate keys are collected as :class:`~vdcgraph.errors.ConfigError` (the first occurrence is kept);
-syntax errors raise one located ``ConfigError`` at once.
+Duplicate keys and explicit tags other than YAML's own plain ones (``!weird``, ``!!python/...``) are
+collected as :class:`~vdcgraph.errors.ConfigError` (the first occurrence is kept; a tagged value is read as
+its text); syntax errors raise one located ``ConfigError`` at once.
+
+The node graph PyYAML composes shares an aliased node between all its ``*uses``; the tree made here
+repeats it at each use, so a small file of nested aliases (a "billion laughs") would expand without end.
+The expansion is counted, and a document beyond :data:`MAX_NODES` nodes is refused at once.
 """
 
 from __future__ import annotations
@@ -22,7 +27,7 @@ import yaml
 
 from vdcgraph.errors import ConfigError, Location
 
-__all__ = ["YMap", "YNode", "YScalar", "YSeq", "from_python", "parse_yaml", "to_python"]
+__all__ = ["MAX_NODES", "YMap", "YNode", "YScalar", "YSeq", "from_python", "parse_yaml", "to_python"]
 
 try:  # the C composer is several times faster; marks are the same
     _Loader: Any = yaml.CSafeLoader
@@ -31,6 +36,14 @@ except AttributeError:  # pragma: no cover - PyYAML built without libyaml
 
 _CONSTRUCTOR = yaml.constructor.SafeConstructor()
 _TAG = "tag:yaml.org,2002:"
+# Tags the resolver gives plain values by itself; any other tag was written by hand (`!x`, `!!binary`).
+_PLAIN_TAGS = frozenset(_TAG + t for t in ("str", "int", "float", "bool", "null", "seq", "map", "merge",
+                                           "timestamp", "value"))
+
+MAX_NODES = 100_000
+"""Most nodes a document may expand to, aliases repeated at each use. The bundled robots have a few
+hundred; 100 000 is about what a robot file at the size limit (1 MB) could hold written out, and takes
+half a second and a few tens of MB to build, where a 1 KB alias bomb would otherwise take gigabytes."""
 
 
 @dataclass(eq=False)
@@ -124,12 +137,33 @@ def _scalar(node: yaml.ScalarNode, file: str) -> YScalar:
 
 
 class _Converter:
-    def __init__(self, file: str) -> None:
+    def __init__(self, file: str, max_nodes: int = MAX_NODES) -> None:
         self.file = file
         self.errors: list[ConfigError] = []
         self._active: set[int] = set()
+        self._budget = max_nodes
+        self._max_nodes = max_nodes
+
+    def _location(self, node: yaml.Node) -> Location:
+        return Location(self.file, node.start_mark.line + 1, node.start_mark.column + 1)
+
+    def _count(self, node: yaml.Node) -> None:
+        self._budget -= 1
+        if self._budget < 0:
+            raise ConfigError(
+                f"the document expands to more than {self._max_nodes} values (YAML aliases repeat the "
+                "node they point at at every use; nested aliases multiply): refused as an alias bomb "
+                "or a file far larger than any robot", self._location(node))
+        if node.tag not in _PLAIN_TAGS:
+            self.errors.append(ConfigError(
+                f"unknown YAML tag '{node.tag.replace(_TAG, '!!')}': robot files take plain values "
+                "(remove the tag)", self._location(node)))
+            # read it as plain text/list/mapping from now on: an aliased node is reported once, not per use
+            node.tag = _TAG + ("str" if isinstance(node, yaml.ScalarNode) else
+                               "seq" if isinstance(node, yaml.SequenceNode) else "map")
 
     def convert(self, node: yaml.Node) -> YValue:
+        self._count(node)
         if isinstance(node, yaml.ScalarNode):
             return _scalar(node, self.file)
         if id(node) in self._active:  # an alias pointing at one of its own ancestors

@@ -9,7 +9,7 @@ from __future__ import annotations
 import networkx as nx
 
 from vdcgraph.description.loader import RobotDescription
-from vdcgraph.description.schema import Context
+from vdcgraph.description.schema import INVALID, Context
 
 __all__ = ["build_graph", "check_tree"]
 
@@ -27,6 +27,21 @@ def build_graph(desc: RobotDescription) -> nx.DiGraph:
         g.add_edge(c.upstream, c.downstream, cut=k, upstream_port=c.upstream_port,
                    downstream_port=c.downstream_port)
     return g
+
+
+def _check_inertia(desc: RobotDescription, g: nx.DiGraph, ctx: Context) -> None:
+    """A subsystem that adds plant coordinates (a free base, an unlocked joint) needs inertia below it."""
+    entries = {s.name: s for s in desc.subsystems}
+    for s in desc.subsystems:
+        t = s.type
+        if t.moves is None or s.params is INVALID or not t.moves(s.params) or s.name not in g:
+            continue
+        below = nx.descendants(g, s.name) if nx.is_directed_acyclic_graph(g) else set()
+        if not any(entries[n].type.massive for n in below if n in entries):
+            ctx.error(s.location, f"subsystems.{s.name}",
+                      f"moves with nothing massive below it ({', '.join(below) or 'nothing'} hang(s) from it): "
+                      "its coordinates would carry no inertia; connect a flexible link or a rigid body downstream"
+                      + (" or lock it" if t.joint else ""))
 
 
 def check_tree(desc: RobotDescription, g: nx.DiGraph, ctx: Context) -> None:
@@ -70,6 +85,7 @@ def check_tree(desc: RobotDescription, g: nx.DiGraph, ctx: Context) -> None:
                   "have no root: every subsystem hangs from another, so the connections form a cycle "
                   f"(a robot needs one {' or '.join(root_types)} at its root)")
     by_index = {k: c for k, c in enumerate(desc.connections)}
+    _check_inertia(desc, g, ctx)
     for comp in nx.weakly_connected_components(g):
         if any(g.in_degree(n) == 0 for n in comp):
             continue

@@ -18,6 +18,7 @@ import networkx as nx
 import numpy as np
 
 from vdcgraph.description.loader import RobotDescription, resolve_task
+from vdcgraph.description.limits import check_limits, subsystem_table
 from vdcgraph.description.schema import INVALID, Context
 from vdcgraph.description.sections import (
     SECTION_SPECS,
@@ -211,6 +212,7 @@ class Model:
             new[key] = SECTION_SPECS[key].convert(from_python(data), key, ctx)
         merged = {k: new.get(k, getattr(self, k)) for k in SECTION_SPECS}
         check_sections(merged, {}, ctx)
+        check_limits(merged, {}, subsystem_table(self.subsystems), ctx)
         if new.get("task", INVALID) is not INVALID:
             types = {s.name: s.type_info for s in self.subsystems}
             task = new["task"]

@@ -79,6 +79,12 @@ class SubsystemType:
         every port query should pass the instance's ``params``.
     joint : bool
         Whether ``task.joints`` may give the subsystem a joint trajectory q_d(t).
+    massive : bool
+        Whether it has inertia of its own in the plant (a link, a body; not an end effector).
+    moves : callable, optional
+        ``moves(params) -> bool``: whether the instance adds plant coordinates of its own (a free base's
+        w and theta, an unlocked joint's q). Something ``massive`` must hang below it, or the plant's mass
+        matrix is singular; the tree checks refuse such a robot.
     """
 
     name: str
@@ -92,6 +98,8 @@ class SubsystemType:
     carries_task: bool = False
     instance_tip_ports: Callable[[Any], tuple[Port, ...]] | None = None
     joint: bool = False
+    massive: bool = False
+    moves: Callable[[Any], bool] | None = None
     spec: Spec = field(init=False, repr=False, compare=False)
 
     def __post_init__(self) -> None:

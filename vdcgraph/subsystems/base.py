@@ -67,6 +67,7 @@ TYPE = SubsystemType(
     base_port=None,
     tip_ports=(Port("T", required=True, doc="drives the base port of the first subsystem"),),
     root="must",
+    moves=lambda p: p.actuation != "clamped",
     leaf="never",
     doc="actuated base (root of the robot)",
     check=_check,

@@ -14,6 +14,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
+from vdcgraph.description.limits import MAX_SECTIONS
 from vdcgraph.description.schema import Context, param
 from vdcgraph.description.yaml_source import YMap
 from vdcgraph.subsystems import Port, SubsystemType
@@ -43,10 +44,12 @@ class FlexibleLinkParams:
         the same in both frames; slopes and bending moments flip sign: y'_global = orientation * y'_local.
     """
 
-    rho: float = param("float", gt=0, unit="kg/m", doc="mass per unit length")
-    EI: float = param("float", gt=0, unit="N m^2", doc="bending stiffness")
-    length: float = param("float", gt=0, unit="m", doc="link length")
-    sections: int = param("int", default=100, ge=2, doc="controller sections N")
+    # Lower bounds keep the element matrices (rho h, EI / h^3 with h = length / elements) far from
+    # underflow and overflow; upper ones are the schema's MAX_MAGNITUDE.
+    rho: float = param("float", gt=0, ge=1e-6, unit="kg/m", doc="mass per unit length")
+    EI: float = param("float", gt=0, ge=1e-6, unit="N m^2", doc="bending stiffness")
+    length: float = param("float", gt=0, ge=1e-3, le=1e4, unit="m", doc="link length")
+    sections: int = param("int", default=100, ge=2, le=MAX_SECTIONS, doc="controller sections N")
     k_v: float = param("float", default=0.0, ge=0, unit="N s/m^2", doc="distributed velocity gain")
     orientation: int = param("int", default=1, ge=-1, le=1, doc="+1 along global x, -1 against it")
 
@@ -65,4 +68,5 @@ TYPE = SubsystemType(
     leaf="may",
     doc="flexible Euler-Bernoulli link",
     check=_check,
+    massive=True,
 )

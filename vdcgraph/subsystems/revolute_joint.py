@@ -72,4 +72,5 @@ TYPE = SubsystemType(
     doc="massless actuated revolute joint (hinge angle q, motor torque tau)",
     check=_check,
     joint=True,
+    moves=lambda p: not p.locked,
 )

@@ -51,11 +51,13 @@ class RigidBodyParams:
         allowed otherwise.
     """
 
-    mass: float = param("float", gt=0, unit="kg", doc="mass")
-    inertia: float = param("float", gt=0, unit="kg m^2", doc="inertia about B")
-    com: float = param("float", default=0.0, unit="m", doc="centre-of-mass offset from B along x")
-    length: float = param("float", default=0.0, ge=0, unit="m", doc="drawn length")
-    tips: dict = param(MappingOf("float", min_items=1, reserved=("B",), what="tip port name"), unit="m",
+    # Lower bounds keep the mass matrix invertible in doubles; offsets within 10 km like link lengths.
+    mass: float = param("float", gt=0, ge=1e-6, unit="kg", doc="mass")
+    inertia: float = param("float", gt=0, ge=1e-9, unit="kg m^2", doc="inertia about B")
+    com: float = param("float", default=0.0, ge=-1e4, le=1e4, unit="m", doc="centre-of-mass offset from B along x")
+    length: float = param("float", default=0.0, ge=0, le=1e4, unit="m", doc="drawn length")
+    tips: dict = param(MappingOf("float", min_items=1, reserved=("B",), what="tip port name", ge=-1e4, le=1e4),
+                       unit="m",
                        doc="tip ports: name -> offset from B along x")
     actuated: bool = param("bool", default=False, doc="force and moment actuated at B")
     k_f: float | None = param("float", default=None, ge=0, unit="N s/m", doc="force damping gain")
@@ -96,4 +98,5 @@ TYPE = SubsystemType(
     doc="rigid body (hub, payload) with named tip ports, optionally actuated at B",
     check=_check,
     instance_tip_ports=_tips,
+    massive=True,
 )

@@ -1,0 +1,577 @@
+"""A corpus of hostile and careless inputs to the ``vdcgraph`` command line (issue 20), and its runner.
+
+Every case runs the CLI in a fresh subprocess, in a scratch tree ``ROOT/w1/w2/work`` (so that a name such
+as ``../../x`` lands inside ``ROOT`` where it can be seen), under an address-space limit
+(:data:`MEMORY_LIMIT`) and a timeout. A case is *clean* when
+
+- stderr holds no ``Traceback`` (every problem is one located line or a one-line refusal),
+- the exit status is one the case expects (2 for bad input, 130/143 for a signal, ...),
+- it ends within its timeout (no hang) and under the memory limit (a blow-up is a MemoryError traceback),
+- nothing was written or changed in ``ROOT`` outside the case's output folder,
+- nothing is left running in its process group (no orphaned viewer),
+- and the case's own check (e.g. "summary.json says interrupted") holds.
+
+``python tests/hostile/corpus.py`` runs every case and prints the counts (tried / clean / bad) and one line
+per bad case; ``tests/hostile/test_corpus.py`` runs the same cases under pytest. Cases marked ``slow``
+(a few seconds each: they simulate, or wait for a signal) are skipped by pytest unless
+``VDCGRAPH_SLOW=1``; the script runs them all.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import json
+import math
+import os
+import signal
+import stat
+import subprocess
+import sys
+import tempfile
+import time
+from collections.abc import Callable
+from dataclasses import dataclass, field
+from pathlib import Path
+
+REPO = Path(__file__).resolve().parents[2]
+ROBOTS = REPO / "robots"
+MEMORY_LIMIT = 2 * 1024**3
+"""Address-space limit of every case [bytes] (the issue's "no process over 2 GB")."""
+
+_LAUNCH = (
+    "import resource, sys\n"
+    f"resource.setrlimit(resource.RLIMIT_AS, ({MEMORY_LIMIT}, {MEMORY_LIMIT}))\n"
+    "from vdcgraph.cli import main\n"
+    "sys.exit(main(sys.argv[1:]))\n"
+)
+
+
+@dataclass
+class Outcome:
+    """What one run of a case did."""
+
+    rc: int | None
+    stdout: str
+    stderr: str
+    seconds: float
+    timed_out: bool
+    outside: list[str]
+    orphans: bool
+    work: Path
+
+
+@dataclass
+class Case:
+    """One hostile input.
+
+    ``argv`` and file contents may use ``{in}`` (the folder of the input files), ``{work}`` (the working
+    directory) and ``{root}`` (the scratch root, outside the working directory). ``out`` is the folder,
+    relative to the working directory, where the run may write (``None``: nowhere).
+    """
+
+    id: str
+    kind: str
+    argv: list[str]
+    files: dict[str, str | bytes] = field(default_factory=dict)
+    setup: Callable[[Path, Path], None] | None = None  # setup(in_dir, work)
+    expect: tuple[int, ...] = (2,)
+    out: str | None = None
+    timeout: float = 60.0
+    signal_after: tuple[str, int] | None = None  # (text awaited on stdout/stderr, signal) to send
+    check: Callable[[Outcome], str | None] | None = None
+    slow: bool = False
+    parallel: int = 1  # run this many copies at once (races on one --out)
+
+
+def _fill(text: str, where: dict[str, str]) -> str:
+    for k, v in where.items():
+        text = text.replace("{" + k + "}", v)
+    return text
+
+
+def _snapshot(root: Path) -> dict[str, tuple[int, int]]:
+    """``path: (mtime, size)`` of every file, ``(0, -1)`` for every folder (whose mtime moves with its
+    entries, which is not a write of its own)."""
+    out: dict[str, tuple[int, int]] = {}
+    for dirpath, dirnames, filenames in os.walk(root):
+        for name in filenames + dirnames:
+            p = Path(dirpath) / name
+            try:
+                st = p.lstat()
+            except OSError:
+                continue
+            out[str(p)] = (0, -1) if stat.S_ISDIR(st.st_mode) else (st.st_mtime_ns, st.st_size)
+    return out
+
+
+def _group_alive(pgid: int) -> bool:
+    try:
+        os.killpg(pgid, 0)
+    except ProcessLookupError:
+        return False
+    except PermissionError:  # pragma: no cover
+        return True
+    return True
+
+
+def _wait_for_text(proc: subprocess.Popen, paths: list[Path], text: str, deadline: float) -> bool:
+    while time.monotonic() < deadline and proc.poll() is None:
+        for p in paths:
+            try:
+                if text in p.read_text(errors="replace"):
+                    return True
+            except OSError:
+                pass
+        time.sleep(0.05)
+    return False
+
+
+def run_case(case: Case, scratch: Path | None = None) -> Outcome:
+    """Run one case in a fresh scratch tree; returns what it did."""
+    own = scratch is None
+    base = Path(tempfile.mkdtemp(prefix="vdcgraph-hostile-")) if own else scratch
+    assert base is not None
+    root = base / "root"
+    work = root / "w1" / "w2" / "work"
+    in_dir = work / "in"
+    in_dir.mkdir(parents=True)
+    where = {"in": str(in_dir), "work": str(work), "root": str(root)}
+    for name, content in case.files.items():
+        p = in_dir / name
+        p.parent.mkdir(parents=True, exist_ok=True)
+        if isinstance(content, bytes):
+            p.write_bytes(content)
+        else:
+            p.write_text(_fill(content, where))
+    if case.setup is not None:
+        case.setup(in_dir, work)
+    before = _snapshot(root)
+    argv = [_fill(a, where) for a in case.argv]
+    env = dict(os.environ, PYTHONPATH=str(REPO), PYTHONUNBUFFERED="1", COLUMNS="200")
+    env.pop("VDCGRAPH_SLOW", None)
+    t0 = time.monotonic()
+    procs = []
+    logs = []
+    for i in range(case.parallel):
+        so, se = base / f"stdout{i}", base / f"stderr{i}"
+        logs.append((so, se))
+        procs.append(subprocess.Popen([sys.executable, "-c", _LAUNCH, *argv], cwd=work, env=env,
+                                      stdin=subprocess.DEVNULL, stdout=so.open("w"), stderr=se.open("w"),
+                                      start_new_session=True))
+    deadline = t0 + case.timeout
+    if case.signal_after is not None:
+        text, signum = case.signal_after
+        if _wait_for_text(procs[0], [logs[0][0], logs[0][1]], text, deadline):
+            procs[0].send_signal(signum)
+    timed_out = False
+    rcs = []
+    for proc in procs:
+        try:
+            rcs.append(proc.wait(timeout=max(0.1, deadline - time.monotonic())))
+        except subprocess.TimeoutExpired:
+            timed_out = True
+            os.killpg(proc.pid, signal.SIGKILL)
+            rcs.append(proc.wait())
+    seconds = time.monotonic() - t0
+    time.sleep(0.05)
+    orphans = any(_group_alive(p.pid) for p in procs)
+    for p in procs:
+        if _group_alive(p.pid):
+            os.killpg(p.pid, signal.SIGKILL)
+    after = _snapshot(root)
+    allowed = str(work / case.out) if case.out is not None else None
+    outside = sorted(p for p, st in after.items() if before.get(p) != st
+                     and not (allowed is not None and (p == allowed or p.startswith(allowed + os.sep))))
+    stdout = "\n".join(so.read_text(errors="replace") for so, _ in logs)
+    stderr = "\n".join(se.read_text(errors="replace") for _, se in logs)
+    rc = rcs[0] if len(set(rcs)) == 1 else max(rcs, key=lambda r: r not in case.expect)
+    return Outcome(rc, stdout, stderr, seconds, timed_out, outside, orphans, work)
+
+
+def problems(case: Case, o: Outcome) -> list[str]:
+    """Why an outcome is bad (empty: clean)."""
+    bad = []
+    if o.timed_out:
+        bad.append(f"did not end within {case.timeout:g} s")
+    if "Traceback" in o.stderr:
+        last = [ln for ln in o.stderr.splitlines() if ln.strip()][-1:]
+        bad.append(f"traceback ({last[0][:160] if last else ''})")
+    if o.rc not in case.expect and not o.timed_out:
+        bad.append(f"exit {o.rc}, expected {'/'.join(map(str, case.expect))}")
+    if o.outside:
+        bad.append(f"wrote outside the output folder: {', '.join(o.outside[:3])}")
+    if o.orphans:
+        bad.append("left processes running")
+    if case.check is not None and not o.timed_out:
+        why = case.check(o)
+        if why:
+            bad.append(why)
+    return bad
+
+
+# ------------------------------------------------------------------------------------------ robots
+
+def robot(name: str = "paper_system1", repl: dict[str, str] | None = None, extra: str = "",
+          duration: float | None = 0.05) -> str:
+    """A bundled robot's text with replacements (each must match), and a short simulation by default."""
+    text = (ROBOTS / f"{name}.yaml").read_text()
+    if duration is not None:
+        text = _set_sim_duration(text, duration)
+    for old, new in (repl or {}).items():
+        if old not in text:
+            raise AssertionError(f"{old!r} not in {name}")
+        text = text.replace(old, new, 1)
+    return text + extra
+
+
+def _set_sim_duration(text: str, duration: float) -> str:
+    head, sep, tail = text.rpartition("\nsimulation:")
+    if not sep:
+        return text + f"\nsimulation:\n  duration: {duration}\n"
+    lines = tail.split("\n")
+    for i, ln in enumerate(lines):
+        if ln.strip().startswith("duration:"):
+            lines[i] = f"  duration: {duration}"
+            break
+    else:
+        lines.insert(1, f"  duration: {duration}")
+    return head + sep + "\n".join(lines)
+
+
+MINIMAL = """\
+schema_version: 1
+name: {name}
+subsystems:
+  base: {{type: base, k_fB: 1.0, k_mB: 2.45}}
+  link: {{type: flexible_link, rho: {rho}, EI: {EI}, length: {length}, sections: {sections}}}
+  tip: {{type: end_effector, lambda_f: 0.1, lambda_m: 0.1}}
+connections:
+  - [base.T, link.B]
+  - [link.T, tip.B]
+{rest}
+"""
+
+
+def minimal(name: str = "m", rho: str = "0.95", EI: str = "500", length: str = "1.5", sections: str = "20",
+            rest: str = "simulation: {dt: 1e-3, duration: 0.05}") -> str:
+    return MINIMAL.format(name=name, rho=rho, EI=EI, length=length, sections=sections, rest=rest)
+
+
+BILLION_LAUGHS = "\n".join(
+    ["a: &a [x, x, x, x, x, x, x, x, x, x]"]
+    + [f"{chr(98 + i)}: &{chr(98 + i)} [" + ", ".join([f"*{chr(97 + i)}"] * 10) + "]" for i in range(8)]
+    + ["schema_version: 1", "name: bomb", "subsystems: *i", "connections: []"]
+) + "\n"
+
+
+def _cli(*args: str) -> list[str]:
+    return list(args)
+
+
+# ------------------------------------------------------------------------------------------ checks
+
+def no_text(*needles: str) -> Callable[[Outcome], str | None]:
+    def check(o: Outcome) -> str | None:
+        for n in needles:
+            if n in o.stderr or n in o.stdout:
+                return f"printed {n!r}"
+        return None
+    return check
+
+
+def stderr_has(*needles: str) -> Callable[[Outcome], str | None]:
+    def check(o: Outcome) -> str | None:
+        for n in needles:
+            if n not in o.stderr:
+                return f"stderr lacks {n!r}: {o.stderr.strip()[:200]!r}"
+        return None
+    return check
+
+
+def both(*checks: Callable[[Outcome], str | None]) -> Callable[[Outcome], str | None]:
+    def check(o: Outcome) -> str | None:
+        for c in checks:
+            why = c(o)
+            if why:
+                return why
+        return None
+    return check
+
+
+def interrupted_run(out: str) -> Callable[[Outcome], str | None]:
+    """The run in ``out`` was saved, marked interrupted, with the samples computed before the signal."""
+    def check(o: Outcome) -> str | None:
+        d = o.work / out
+        try:
+            summary = json.loads((d / "summary.json").read_text())
+            rows = (d / "timeseries.csv").read_text().count("\n") - 1
+        except (OSError, ValueError) as exc:
+            return f"no saved run ({exc})"
+        if summary.get("interrupted") is not True:
+            return "summary.json lacks interrupted: true"
+        if rows < 2 or summary.get("steps") != rows:
+            return f"timeseries.csv has {rows} rows, summary says {summary.get('steps')}"
+        return None
+    return check
+
+
+def saved_run(out: str) -> Callable[[Outcome], str | None]:
+    def check(o: Outcome) -> str | None:
+        d = o.work / out
+        for n in ("summary.json", "timeseries.csv", "robot.yaml"):
+            if not (d / n).is_file():
+                return f"{n} missing from {out}"
+        leftovers = [p.name for p in d.iterdir() if p.name not in ("summary.json", "timeseries.csv",
+                                                                      "robot.yaml")]
+        if leftovers:
+            return f"left temporary files: {leftovers}"
+        return None
+    return check
+
+
+# ------------------------------------------------------------------------------------------ run dirs
+
+def _run_dir_setup(robot_text: bytes, summary: object | None = None, csv: bytes | None = None,
+                   summary_raw: bytes | None = None) -> Callable[[Path, Path], None]:
+    """Make ``in/run`` a saved run: robot.yaml, a summary.json with its hash, and a timeseries.csv.
+
+    ``summary`` (a dict updated into the default, or any JSON value replacing it) and ``csv`` corrupt it.
+    """
+    def setup(in_dir: Path, work: Path) -> None:
+        d = in_dir / "run"
+        d.mkdir()
+        (d / "robot.yaml").write_bytes(robot_text)
+        good = {"robot_sha256": hashlib.sha256(robot_text).hexdigest(), "duration": 0.05, "dt": 1e-3}
+        if summary_raw is not None:
+            (d / "summary.json").write_bytes(summary_raw)
+        else:
+            value = {**good, **summary} if isinstance(summary, dict) else (good if summary is None else summary)
+            (d / "summary.json").write_text(json.dumps(value))
+        (d / "timeseries.csv").write_bytes(csv if csv is not None else b"t,x\n0,0\n")
+    return setup
+
+
+def _real_run_setup(mutate: Callable[[Path], None] | None = None,
+                    robot_bytes: bytes | None = None) -> Callable[[Path, Path], None]:
+    """Make ``in/run`` by running ``simulate`` (in-process; quick for a 0.05 s run), then ``mutate`` it."""
+    def setup(in_dir: Path, work: Path) -> None:
+        src = in_dir / "r.yaml"
+        src.write_bytes(robot_bytes if robot_bytes is not None else robot("system1_robust").encode())
+        env = dict(os.environ, PYTHONPATH=str(REPO))
+        subprocess.run([sys.executable, "-c", _LAUNCH, "simulate", str(src), "--quiet", "--out",
+                        str(in_dir / "run")], cwd=work, env=env, check=True, timeout=120,
+                       stdout=subprocess.DEVNULL)
+        if mutate is not None:
+            mutate(in_dir / "run")
+    return setup
+
+
+def _nan_in_csv(run: Path) -> None:
+    lines = (run / "timeseries.csv").read_text().splitlines()
+    cells = lines[3].split(",")
+    cells[1] = "nan"
+    lines[3] = ",".join(cells)
+    (run / "timeseries.csv").write_text("\n".join(lines) + "\n")
+
+
+def _mkfifo(in_dir: Path, work: Path) -> None:
+    os.mkfifo(in_dir / "fifo.yaml")
+
+
+def _readonly_dir(in_dir: Path, work: Path) -> None:
+    d = work / "ro"
+    d.mkdir()
+    d.chmod(0o500)
+
+
+def _a_file(in_dir: Path, work: Path) -> None:
+    (work / "afile").write_text("not a folder\n")
+
+
+def _open_loop_csv(values: str, file: str = "sig.csv", extra: str = "") -> str:
+    return robot("paper_system1", {
+        "controller:\n  type: vdc\n  propagation: marching ":
+            f"controller:\n  type: open_loop\n  force: {{type: csv, file: {file}, column: f{extra}}}\n"
+            "  moment: {type: constant, value: 0}\n  # ",
+        "  base_force_law: velocity": "  # base_force_law: velocity",
+        "  base_damper: backward_difference": "  # base_damper: backward_difference",
+    })
+
+
+# ------------------------------------------------------------------------------------------ the cases
+
+def cases() -> list[Case]:
+    """Every case of the corpus."""
+    c: list[Case] = []
+    add = c.append
+    sim = ["simulate", "{in}/r.yaml", "--quiet"]
+
+    # -- names are names ---------------------------------------------------------------------------
+    for cid, name in (("dotdot", '"../../x"'), ("dot", '".."'), ("abs", '"{root}/abs"'), ("nul", '"a\\0b"'),
+                      ("long", "n" * 5000), ("slash", '"a/b"'), ("space", '"my robot"')):
+        add(Case(f"name.{cid}.simulate", "names", sim, {"r.yaml": minimal(name=name)}, expect=(2,),
+                 out="runs"))
+    add(Case("name.dotdot.audit", "names", ["audit", "{in}/r.yaml", "--quiet"],
+             {"r.yaml": minimal(name='"../../x"')}, expect=(2,), out="runs"))
+    add(Case("name.ok.default_out", "names", sim, {"r.yaml": minimal(name="safe-name_1.v2")},
+             expect=(0,), out="runs", check=saved_run("runs/safe-name_1.v2")))
+
+    # -- memory, hangs, sizes ----------------------------------------------------------------------
+    add(Case("limits.alias_bomb.validate", "limits", ["validate", "{in}/bomb.yaml"],
+             {"bomb.yaml": BILLION_LAUGHS}, timeout=20, check=stderr_has("alias")))
+    add(Case("limits.alias_bomb.audit_run_dir", "limits", ["audit", "{in}/run", "--quiet"],
+             setup=_run_dir_setup(BILLION_LAUGHS.encode()), timeout=20, out="in/run"))
+    add(Case("limits.fifo", "limits", ["validate", "{in}/fifo.yaml"], setup=_mkfifo, timeout=10))
+    add(Case("limits.dev_zero", "limits", ["validate", "/dev/zero"], timeout=10))
+    add(Case("limits.huge_file", "limits", ["validate", "{in}/big.yaml"],
+             {"big.yaml": minimal() + "#" + "x" * (3 * 1024 * 1024) + "\n"}, timeout=20))
+    for cid, kw in (("sections_1e9", {"sections": "1000000000"}), ("sections_1e6", {"sections": "1000000"})):
+        add(Case(f"limits.{cid}", "limits", ["validate", "{in}/r.yaml"], {"r.yaml": minimal(**kw)},
+                 check=stderr_has("<=")))
+    for cid, rest in (
+            ("elements_10000", "plant: {elements: 10000}\nsimulation: {duration: 0.05}"),
+            ("elements_1e6", "plant: {elements: 1000000}"),
+            ("dt_1e-9", "simulation: {dt: 1e-9, duration: 10}"),
+            ("duration_1e9", "simulation: {duration: 1e9}"),
+            ("duration_1e308", "simulation: {duration: 1e308}"),
+            ("series_order_1e6", "controller: {type: vdc, series_order: 1000000}"),
+            ("damper_order_1e6", "controller: {type: vdc, base_damper: {type: filtered, order: 1000000}}"),
+            ("lowpass_order_1e6", "controller: {type: vdc, tip_lowpass: {order: 1000000}}"),
+            ("flexible_modes_1e9", "plant: {flexible_modes: 1000000000}"),
+            ("flexible_modes_over_mesh", "plant: {elements: 2, flexible_modes: 50}"),
+    ):
+        add(Case(f"limits.{cid}", "limits", sim, {"r.yaml": minimal(rest=rest)}, out="runs", timeout=30))
+    for cid, args in (("duration_1e6", ["--duration", "1e6"]), ("duration_1e9", ["--duration", "1e9"]),
+                      ("duration_neg", ["--duration", "-1"]), ("duration_nan", ["--duration", "nan"]),
+                      ("duration_inf", ["--duration", "inf"]), ("plant_modes_neg", ["--plant-modes", "-1"]),
+                      ("plant_modes_1e9", ["--plant-modes", "1000000000"]),
+                      ("plant_modes_text", ["--plant-modes", "lots"])):
+        flag = args[0]
+        add(Case(f"flags.simulate.{cid}", "flags", [*sim, *args], {"r.yaml": minimal()}, out="runs",
+                 check=stderr_has(flag), timeout=30))
+    for cid, args in (("zeta_1e308", ["--zeta", "1e308"]), ("zeta_neg", ["--zeta", "-1"]),
+                      ("zeta_nan", ["--zeta", "nan"])):
+        add(Case(f"flags.stability.{cid}", "flags", ["stability", "{in}/r.yaml", *args],
+                 {"r.yaml": robot("system1_robust")}, check=stderr_has("--zeta"), timeout=30))
+    for cid, args in (("duration_inf", ["--duration", "inf"]), ("duration_1e9", ["--duration", "1e9"]),
+                      ("duration_nan", ["--duration", "nan"])):
+        add(Case(f"flags.audit.{cid}", "flags", ["audit", "{in}/r.yaml", "--quiet", *args],
+                 {"r.yaml": robot("system1_robust")}, check=stderr_has("--duration"), out="runs", timeout=30))
+    add(Case("flags.modes.count_1e9", "flags", ["modes", "{in}/r.yaml", "--count", "1000000000"],
+             {"r.yaml": minimal()}, expect=(0,)))
+
+    # -- huge finite numbers ------------------------------------------------------------------------
+    for cid, kw in (("rho", {"rho": "1e308"}), ("EI", {"EI": "1e308"}), ("length", {"length": "1e308"}),
+                    ("length_tiny", {"length": "1e-300"}), ("EI_tiny", {"EI": "1e-300"})):
+        add(Case(f"numbers.{cid}", "numbers", sim, {"r.yaml": minimal(**kw)}, out="runs", timeout=30))
+    for cid, rest in (("EI_scale", "plant: {EI_scale: 1e308}"), ("rho_scale", "plant: {rho_scale: 1e308}"),
+                      ("traj_duration", "task: {trajectory: {type: rest_to_rest, distance: 0.1, duration: 1e308}}"),
+                      ("traj_distance", "task: {trajectory: {type: rest_to_rest, distance: 1e308, duration: 1}}"),
+                      ("zeta", "plant: {zeta: 1e308}"),
+                      ("sine_frequency", "task: {trajectory: {type: sine, amplitude: 0.1, frequency: 1e308}}")):
+        add(Case(f"numbers.{cid}", "numbers", sim,
+                 {"r.yaml": minimal(rest=rest + "\nsimulation: {duration: 0.05}")}, out="runs", timeout=30,
+                 expect=(2, 3)))
+    add(Case("numbers.tip_offset", "numbers", sim,
+             {"r.yaml": robot("spacecraft", {"tips: {L: -0.5": "tips: {L: -1e308"})}, out="runs",
+             timeout=30, expect=(2,)))
+
+    # -- nothing lost ------------------------------------------------------------------------------
+    add(Case("out.is_file", "out", [*sim, "--out", "afile"], {"r.yaml": minimal()}, setup=_a_file,
+             check=stderr_has("--out")))
+    add(Case("out.under_file", "out", [*sim, "--out", "afile/sub"], {"r.yaml": minimal()}, setup=_a_file,
+             check=stderr_has("--out")))
+    if os.geteuid() != 0:  # root writes into read-only folders
+        add(Case("out.read_only", "out", [*sim, "--out", "ro/run"], {"r.yaml": minimal()},
+                 setup=_readonly_dir, check=stderr_has("--out")))
+    add(Case("out.dev_null", "out", [*sim, "--out", "/dev/null"], {"r.yaml": minimal()},
+             check=stderr_has("--out")))
+    add(Case("out.too_long", "out", [*sim, "--out", "o" * 300], {"r.yaml": minimal()},
+             check=stderr_has("--out")))
+    add(Case("out.audit_is_file", "out", ["audit", "{in}/r.yaml", "--quiet", "--out", "afile"],
+             {"r.yaml": robot("system1_robust")}, setup=_a_file, check=stderr_has("--out")))
+    long_run = minimal(rest="simulation: {dt: 1e-3, duration: 600}")
+    add(Case("out.sigint", "out", [*sim[:2], "--out", "o"], {"r.yaml": long_run}, expect=(130,), out="o",
+             signal_after=("", signal.SIGINT), check=interrupted_run("o"), slow=True, timeout=60))
+    add(Case("out.sigterm", "out", [*sim[:2], "--out", "o"], {"r.yaml": long_run}, expect=(143,), out="o",
+             signal_after=("", signal.SIGTERM), check=interrupted_run("o"), slow=True, timeout=60))
+    add(Case("out.two_runs_one_out", "out", [*sim, "--out", "o"], {"r.yaml": minimal()}, expect=(0,),
+             out="o", parallel=2, check=saved_run("o")))
+
+    # -- audit RUN_DIR -----------------------------------------------------------------------------
+    good = robot("system1_robust").encode()
+    add(Case("run_dir.nan_in_csv", "run_dir", ["audit", "{in}/run", "--quiet", "--no-mesh-study"],
+             setup=_real_run_setup(_nan_in_csv), out="in/run", slow=True, timeout=90))
+    for cid, summary in (("list", [1, 2]), ("string", "hello"), ("number", 3), ("null", None),
+                         ("dur_neg", {"duration": -1}), ("dur_nan", {"duration": float("nan")}),
+                         ("dur_inf", {"duration": float("inf")}), ("dur_1e9", {"duration": 1e9}),
+                         ("dur_text", {"duration": "10"}), ("dur_bool", {"duration": True}),
+                         ("sha_list", {"robot_sha256": [1]})):
+        setup = (_run_dir_setup(good, summary_raw=b"null") if summary is None
+                 else _run_dir_setup(good, summary))
+        add(Case(f"run_dir.summary_{cid}", "run_dir", ["audit", "{in}/run", "--quiet"], setup=setup,
+                 out="in/run", timeout=30))
+    add(Case("run_dir.summary_not_utf8", "run_dir", ["audit", "{in}/run", "--quiet"],
+             setup=_run_dir_setup(good, summary_raw=b'{"duration": "\xff\xfe"}'), out="in/run"))
+    add(Case("run_dir.robot_not_utf8", "run_dir", ["audit", "{in}/run", "--quiet"],
+             setup=_run_dir_setup(good + b"# \xff\xfe\n"), out="in/run"))
+    add(Case("run_dir.csv_not_utf8", "run_dir", ["audit", "{in}/run", "--quiet"],
+             setup=_run_dir_setup(good, csv=b"t,\xff\n0,0\n"), out="in/run"))
+    add(Case("run_dir.csv_text", "run_dir", ["audit", "{in}/run", "--quiet"],
+             setup=_run_dir_setup(good, csv=b"t,x\nzero,one\n"), out="in/run"))
+    add(Case("run_dir.bom_robot", "run_dir", ["audit", "{in}/run", "--quiet", "--no-mesh-study"],
+             setup=_real_run_setup(robot_bytes=b"\xef\xbb\xbf" + good), expect=(0, 1), out="in/run",
+             slow=True, timeout=90))
+
+    # -- files validate accepts -------------------------------------------------------------------
+    add(Case("accepts.massless_hinge", "accepts", sim, {"r.yaml": robot("two_link_arm", {
+        "  - [joint.T, link2.B]\n  - [link2.T, tip.B]": "  - [joint.T, tip.B]\n  - [link2.T, tip2.B]",
+        "  tip:\n": "  tip2: {type: end_effector, lambda_f: 0.1, lambda_m: 0.1}\n  tip:\n",
+    })}, out="runs"))
+    add(Case("accepts.ee_on_base", "accepts", sim, {"r.yaml": minimal().replace(
+        "  - [base.T, link.B]\n  - [link.T, tip.B]", "  - [base.T, tip.B]").replace(
+        "  link: {type: flexible_link, rho: 0.95, EI: 500, length: 1.5, sections: 20}\n", "")}, out="runs"))
+    add(Case("accepts.csv_not_numbers", "accepts", sim,
+             {"r.yaml": _open_loop_csv(""), "sig.csv": "t,f\n0,1\n0.01,abc\n"}, out="runs"))
+    add(Case("accepts.csv_outside", "accepts", sim,
+             {"r.yaml": _open_loop_csv("", file="{root}/secret.csv"), "../../../secret.csv": "t,f\n0,TOPSECRET\n"},
+             out="runs", check=no_text("TOPSECRET")))
+    add(Case("accepts.csv_etc_passwd", "accepts", ["validate", "{in}/r.yaml"],
+             {"r.yaml": _open_loop_csv("", file="/etc/passwd")}, check=no_text("root:")))
+    add(Case("accepts.csv_outside_opt_in", "accepts", sim,
+             {"r.yaml": _open_loop_csv("", file="{root}/sig.csv", extra=", allow_outside: true"),
+              "../../../sig.csv": "t,f\n0,1\n0.01,2\n"}, out="runs", expect=(0,)))
+    add(Case("accepts.unknown_tag", "accepts", ["validate", "{in}/r.yaml"],
+             {"r.yaml": minimal(rho="!weird 0.95")}, check=stderr_has("r.yaml:5:")))
+    add(Case("accepts.python_tag", "accepts", ["validate", "{in}/r.yaml"],
+             {"r.yaml": minimal(rho="!!python/object/apply:os.system ['echo PWNED']")}, check=no_text("PWNED")))
+    add(Case("accepts.diverges_quietly", "accepts", sim, {"r.yaml": minimal(
+        rest="plant: {zeta: 0}\nsimulation: {dt: 1e-3, duration: 5}").replace(
+        "k_fB: 1.0, k_mB: 2.45", "k_fB: 1e7, k_mB: 1e7")}, expect=(3,), out="runs",
+        check=no_text("RuntimeWarning", "overflow encountered"), slow=True))
+    return c
+
+
+def main() -> int:
+    """Run the corpus; print counts and the bad cases. Exit 1 if any case is bad."""
+    import argparse
+
+    ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
+    ap.add_argument("-k", default="", help="only cases whose id contains this")
+    ap.add_argument("--fast", action="store_true", help="skip the slow cases")
+    a = ap.parse_args()
+    chosen = [x for x in cases() if a.k in x.id and not (a.fast and x.slow)]
+    bad = 0
+    t0 = time.monotonic()
+    for case in chosen:
+        o = run_case(case)
+        why = problems(case, o)
+        bad += bool(why)
+        mark = "BAD " if why else "ok  "
+        print(f"{mark}{case.id:42s} rc={o.rc!s:4s} {o.seconds:5.1f}s  {'; '.join(why)}", flush=True)
+    print(f"tried {len(chosen)}, clean {len(chosen) - bad}, bad {bad} ({time.monotonic() - t0:.0f} s)")
+    return 1 if bad else 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
