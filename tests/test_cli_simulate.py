@@ -41,7 +41,9 @@ def test_bad_override_is_a_located_error(capsys):
     assert main(["simulate", "paper_system1", "--plant-modes", "many"]) == 2
     assert "--plant-modes" in capsys.readouterr().err
     assert main(["simulate", "paper_system1", "--duration", "-1"]) == 2
-    assert "simulation.duration must be > 0" in capsys.readouterr().err
+    assert "--duration must be a finite number of seconds > 0 (got -1)" in capsys.readouterr().err
+    assert main(["simulate", "paper_system1", "--duration", "1e9"]) == 2  # the step bound, with the flag
+    assert capsys.readouterr().err.startswith("--duration 1e+09: simulation.duration makes")
 
 
 def test_modes_lists_textbook_frequencies(capsys):

@@ -90,16 +90,26 @@ def main(argv: list[str] | None = None) -> int:
     if args.command is None:
         parser.print_help(sys.stderr)
         return EXIT_ERROR
+    from vdcgraph import interrupts
+
     try:
-        return COMMANDS[args.command].run(args)
+        with interrupts.handle_signals():
+            return COMMANDS[args.command].run(args)
     except ConfigError as exc:
         print(str(exc), file=sys.stderr)
         return EXIT_ERROR
+    except interrupts.Interrupted as exc:
+        print(f"interrupted ({exc})", file=sys.stderr)
+        return exc.exit_code
     except KeyboardInterrupt:
         print("interrupted", file=sys.stderr)
         return 130
     except RuntimeError as exc:  # a viewer that cannot be reached, a server that cannot start
         print(f"error: {exc}", file=sys.stderr)
+        return EXIT_ERROR
+    except MemoryError:  # the limits keep runs far below this; a one-line refusal rather than a traceback
+        print(f"error: out of memory running '{args.command}' (see the Limits of docs/format.md)",
+              file=sys.stderr)
         return EXIT_ERROR
     except BrokenPipeError:  # output piped into `head` and the like: not an error of ours
         import os
@@ -320,10 +330,39 @@ def _overrides(args: argparse.Namespace) -> dict[str, dict[str, Any]]:
                 value = int(value)
             except ValueError:
                 raise ConfigError(f"--plant-modes must be 'all' or a whole number (got {value!r})") from None
+            if value < 0:
+                raise ConfigError(f"--plant-modes must be 'all' or a whole number >= 0 (got {value})")
         out["plant"] = {"flexible_modes": value}
     if args.duration is not None:
-        out["simulation"] = {"duration": args.duration}
+        out["simulation"] = {"duration": check_duration_flag(args.duration)}
     return out
+
+
+def check_duration_flag(value: float, flag: str = "--duration") -> float:
+    """A ``--duration`` value: finite and > 0 (the step and memory bounds are checked with the robot)."""
+    import math
+
+    if not (math.isfinite(value) and value > 0):
+        raise ConfigError(f"{flag} must be a finite number of seconds > 0 (got {value:g})")
+    return value
+
+
+def apply_overrides(model: Any, changes: dict[str, dict[str, Any]], flags: list[str]) -> Any:
+    """``model.with_overrides(**changes)``, its errors prefixed by the command-line flags that made them."""
+    if not changes:
+        return model
+    try:
+        return model.with_overrides(**changes)
+    except ConfigError as exc:
+        lines = str(exc).splitlines()
+        given = ", ".join(flags)
+        raise ConfigError("\n".join(f"{given}: {ln.removeprefix('<override>: ')}" for ln in lines)) from None
+
+
+def _flags(args: argparse.Namespace, **names: str) -> list[str]:
+    """``["--duration 1e+09", ...]``: the flags given, as they are named in messages."""
+    return [f"{flag} {_num(getattr(args, attr))}" for attr, flag in names.items()
+            if getattr(args, attr, None) is not None]
 
 
 @command(
@@ -340,11 +379,15 @@ def _simulate(args: argparse.Namespace) -> int:
     from vdcgraph.description import load_robot
     from vdcgraph.simulation import simulate
 
+    from vdcgraph import interrupts
+    from vdcgraph.files import prepare_out_dir
+
     model = load_robot(args.robot)
-    changes = _overrides(args)
-    if changes:
-        model = model.with_overrides(**changes)
-    out = Path(args.out) if args.out else Path("runs") / model.name
+    model = apply_overrides(model, _overrides(args),
+                            _flags(args, duration="--duration", plant_modes="--plant-modes"))
+    # Checked (and created) before the run, so that an unusable folder costs nothing computed.
+    out = prepare_out_dir(args.out, "--out") if args.out else prepare_out_dir(
+        Path("runs") / model.name, "the default output folder")
     progress = _ProgressBar(sys.stderr) if sys.stderr.isatty() and not args.quiet else None
     from vdcgraph.viz import rerun_log
 
@@ -357,6 +400,13 @@ def _simulate(args: argparse.Namespace) -> int:
             progress.close()
     result.save(out)
     s = result.summary
+    signum = interrupts.requested()
+    if s.get("interrupted") and signum is not None:
+        import signal
+
+        print(f"interrupted by {signal.Signals(signum).name} at t = {s['steps'] * s['dt']:.4g} s; "
+              f"kept {s['steps']} steps in {out}/", file=sys.stderr)
+        return 128 + signum
     if not args.quiet:
         print(f"{model.name}: {s['steps']} steps in {s['wall_time']:.2f} s wall -> {out}/")
         keys = ["max_tip_error", "final_tip_error", "max_tip_angle"]
@@ -367,9 +417,13 @@ def _simulate(args: argparse.Namespace) -> int:
         for key in (k for k in s if k.startswith("final_") and k.endswith("_pose")):
             print(f"  {key:24s} " + " ".join(f"{v: .4g}" for v in s[key]) + "   (x [m], y [m], angle [rad])")
     if wants_rerun:
+        import signal
+
         from vdcgraph.viz.rerun_log import from_args
 
         from_args(args, result)
+        if interrupts.requested() == signal.SIGTERM:  # Ctrl-C ends serving normally; SIGTERM is a kill
+            return 128 + signal.SIGTERM
     if result.diverged:
         print(f"diverged at t = {s['diverged_at']:.4g} s ({s['diverged_reason']}); "
               f"kept {s['steps']} steps in {out}/", file=sys.stderr)
@@ -444,9 +498,12 @@ def _stability(args: argparse.Namespace) -> int:
     if args.plant_modes is not None:
         changes = _overrides(argparse.Namespace(plant_modes=args.plant_modes, duration=None))
     if args.zeta is not None:
+        import math
+
+        if not math.isfinite(args.zeta):
+            raise ConfigError(f"--zeta must be a finite damping ratio (got {args.zeta:g})")
         changes.setdefault("plant", {})["zeta"] = args.zeta
-    if changes:
-        model = model.with_overrides(**changes)
+    model = apply_overrides(model, changes, _flags(args, plant_modes="--plant-modes", zeta="--zeta"))
     if model.controller.type == "open_loop":
         raise ConfigError(f"{model.source_path}: stability needs a feedback controller (controller.type is open_loop)")
     report = stability(model, top=max(1, args.top))

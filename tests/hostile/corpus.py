@@ -77,7 +77,7 @@ class Case:
     expect: tuple[int, ...] = (2,)
     out: str | None = None
     timeout: float = 60.0
-    signal_after: tuple[str, int] | None = None  # (text awaited on stdout/stderr, signal) to send
+    signal_after: tuple[str, int] | None = None  # (path under the work dir awaited, signal to send then)
     check: Callable[[Outcome], str | None] | None = None
     slow: bool = False
     parallel: int = 1  # run this many copies at once (races on one --out)
@@ -114,14 +114,12 @@ def _group_alive(pgid: int) -> bool:
     return True
 
 
-def _wait_for_text(proc: subprocess.Popen, paths: list[Path], text: str, deadline: float) -> bool:
+def _wait_for_path(proc: subprocess.Popen, path: Path, deadline: float) -> bool:
+    """Wait until ``path`` exists (the run has started), then a little more (it is stepping)."""
     while time.monotonic() < deadline and proc.poll() is None:
-        for p in paths:
-            try:
-                if text in p.read_text(errors="replace"):
-                    return True
-            except OSError:
-                pass
+        if path.exists():
+            time.sleep(1.0)
+            return True
         time.sleep(0.05)
     return False
 
@@ -160,8 +158,8 @@ def run_case(case: Case, scratch: Path | None = None) -> Outcome:
                                       start_new_session=True))
     deadline = t0 + case.timeout
     if case.signal_after is not None:
-        text, signum = case.signal_after
-        if _wait_for_text(procs[0], [logs[0][0], logs[0][1]], text, deadline):
+        awaited, signum = case.signal_after
+        if _wait_for_path(procs[0], work / awaited, deadline):
             procs[0].send_signal(signum)
     timed_out = False
     rcs = []
@@ -472,6 +470,10 @@ def cases() -> list[Case]:
         add(Case(f"numbers.{cid}", "numbers", sim,
                  {"r.yaml": minimal(rest=rest + "\nsimulation: {duration: 0.05}")}, out="runs", timeout=30,
                  expect=(2, 3)))
+    for cid, kw in (("low", {"rho": "1e-6", "EI": "1e-6", "length": "1e-3"}),
+                    ("high", {"rho": "1e12", "EI": "1e12", "length": "1e4"})):
+        add(Case(f"numbers.bounds_{cid}", "numbers", sim, {"r.yaml": minimal(**kw)}, out="runs", timeout=30,
+                 expect=(0, 3)))
     add(Case("numbers.tip_offset", "numbers", sim,
              {"r.yaml": robot("spacecraft", {"tips: {L: -0.5": "tips: {L: -1e308"})}, out="runs",
              timeout=30, expect=(2,)))
@@ -492,9 +494,9 @@ def cases() -> list[Case]:
              {"r.yaml": robot("system1_robust")}, setup=_a_file, check=stderr_has("--out")))
     long_run = minimal(rest="simulation: {dt: 1e-3, duration: 600}")
     add(Case("out.sigint", "out", [*sim[:2], "--out", "o"], {"r.yaml": long_run}, expect=(130,), out="o",
-             signal_after=("", signal.SIGINT), check=interrupted_run("o"), slow=True, timeout=60))
+             signal_after=("o", signal.SIGINT), check=interrupted_run("o"), slow=True, timeout=60))
     add(Case("out.sigterm", "out", [*sim[:2], "--out", "o"], {"r.yaml": long_run}, expect=(143,), out="o",
-             signal_after=("", signal.SIGTERM), check=interrupted_run("o"), slow=True, timeout=60))
+             signal_after=("o", signal.SIGTERM), check=interrupted_run("o"), slow=True, timeout=60))
     add(Case("out.two_runs_one_out", "out", [*sim, "--out", "o"], {"r.yaml": minimal()}, expect=(0,),
              out="o", parallel=2, check=saved_run("o")))
 
@@ -534,21 +536,22 @@ def cases() -> list[Case]:
     add(Case("accepts.csv_not_numbers", "accepts", sim,
              {"r.yaml": _open_loop_csv(""), "sig.csv": "t,f\n0,1\n0.01,abc\n"}, out="runs"))
     add(Case("accepts.csv_outside", "accepts", sim,
-             {"r.yaml": _open_loop_csv("", file="{root}/secret.csv"), "../../../secret.csv": "t,f\n0,TOPSECRET\n"},
+             {"r.yaml": _open_loop_csv("", file="{root}/secret.csv"), "../../../../secret.csv": "t,f\n0,TOPSECRET\n"},
              out="runs", check=no_text("TOPSECRET")))
     add(Case("accepts.csv_etc_passwd", "accepts", ["validate", "{in}/r.yaml"],
              {"r.yaml": _open_loop_csv("", file="/etc/passwd")}, check=no_text("root:")))
     add(Case("accepts.csv_outside_opt_in", "accepts", sim,
              {"r.yaml": _open_loop_csv("", file="{root}/sig.csv", extra=", allow_outside: true"),
-              "../../../sig.csv": "t,f\n0,1\n0.01,2\n"}, out="runs", expect=(0,)))
+              "../../../../sig.csv": "t,f\n0,1\n0.01,2\n"}, out="runs", expect=(0,)))
     add(Case("accepts.unknown_tag", "accepts", ["validate", "{in}/r.yaml"],
              {"r.yaml": minimal(rho="!weird 0.95")}, check=stderr_has("r.yaml:5:")))
     add(Case("accepts.python_tag", "accepts", ["validate", "{in}/r.yaml"],
              {"r.yaml": minimal(rho="!!python/object/apply:os.system ['echo PWNED']")}, check=no_text("PWNED")))
-    add(Case("accepts.diverges_quietly", "accepts", sim, {"r.yaml": minimal(
-        rest="plant: {zeta: 0}\nsimulation: {dt: 1e-3, duration: 5}").replace(
-        "k_fB: 1.0, k_mB: 2.45", "k_fB: 1e7, k_mB: 1e7")}, expect=(3,), out="runs",
-        check=no_text("RuntimeWarning", "overflow encountered"), slow=True))
+    add(Case("accepts.diverges_quietly", "accepts", sim, {"r.yaml": minimal(sections="100", rest=(
+        "task: {trajectory: {type: rest_to_rest, distance: 0.1, duration: 0.5}}\n"
+        "controller: {type: vdc, propagation: marching, base_damper: backward_difference}\n"
+        "plant: {flexible_modes: all}\nsimulation: {dt: 1e-3, duration: 2}"))}, expect=(3,), out="runs",
+        check=no_text("Warning", "overflow encountered")))
     return c
 
 

@@ -778,41 +778,102 @@ def evaluate_graph(f: Any) -> tuple[list[Check], dict[str, np.ndarray], dict[str
 
 def audit_run_dir(run_dir: str | Path, *, mesh_study: bool = True) -> AuditReport:
     """Audit a run saved by ``simulate --out``: re-derive it from its ``robot.yaml`` and check that the
-    re-run reproduces its ``timeseries.csv`` (to CSV precision) before auditing it."""
+    re-run reproduces its ``timeseries.csv`` (to CSV precision) before auditing it.
+
+    Every file is read defensively: regular files under a size limit, UTF-8, ``summary.json`` a JSON
+    object whose ``robot_sha256`` is the hash of the text of ``robot.yaml`` (see
+    :func:`~vdcgraph.description.loader.source_hash`; a BOM is not part of it) and whose ``duration`` is
+    a finite number of seconds > 0 within the robot's limits, ``timeseries.csv`` a header and rows of
+    numbers. Any problem is one ConfigError line naming the file, raised before the re-run starts.
+    """
+    from vdcgraph.cli import apply_overrides
     from vdcgraph.description import load_robot_text
+    from vdcgraph.description.loader import decode_source, read_bytes_limited, source_hash
 
     d = Path(run_dir)
     files = {n: d / n for n in ("robot.yaml", "summary.json", "timeseries.csv")}
     missing = [n for n, p in files.items() if not p.is_file()]
     if missing:
         raise ConfigError(f"{d}: not a saved run (missing {', '.join(missing)})")
-    raw = files["robot.yaml"].read_bytes()
-    try:
-        summary = json.loads(files["summary.json"].read_text())
-    except (json.JSONDecodeError, OSError) as exc:
-        raise ConfigError(f"{files['summary.json']}: unreadable ({exc})") from None
-    sha = hashlib.sha256(raw).hexdigest()
-    if summary.get("robot_sha256") != sha:
-        raise ConfigError(f"{d}: robot.yaml (sha256 {sha[:12]}) is not the description this run was made from "
-                          f"(summary.json says {str(summary.get('robot_sha256'))[:12]})")
-    model = load_robot_text(raw.decode(), str(files["robot.yaml"]))
+    text = decode_source(read_bytes_limited(files["robot.yaml"], str(files["robot.yaml"]), what="robot file"),
+                         str(files["robot.yaml"]))
+    summary = _read_summary(files["summary.json"])
+    sha = summary.get("robot_sha256")
+    if not isinstance(sha, str):
+        raise ConfigError(f"{files['summary.json']}: robot_sha256 must be the hex SHA-256 of robot.yaml "
+                          f"(got {_short(sha)})")
+    if sha != source_hash(text):
+        raise ConfigError(f"{d}: robot.yaml (sha256 {source_hash(text)[:12]}) is not the description this run "
+                          f"was made from (summary.json says {sha[:12]})")
+    model = load_robot_text(text, str(files["robot.yaml"]))
     duration = summary.get("duration")
-    if not isinstance(duration, (int, float)):
-        raise ConfigError(f"{files['summary.json']}: no duration")
+    if isinstance(duration, bool) or not isinstance(duration, (int, float)) or not (
+            np.isfinite(duration) and duration > 0):
+        raise ConfigError(f"{files['summary.json']}: duration must be a finite number of seconds > 0 "
+                          f"(got {_short(duration)})")
+    model = apply_overrides(model, {"simulation": {"duration": float(duration)}},
+                            [f"{files['summary.json']}: duration {duration:g}"])
+    header, data = _read_csv(files["timeseries.csv"], model)
     result, flows = record(model, float(duration))
-    _compare_csv(files["timeseries.csv"], result)
+    _compare_csv(files["timeseries.csv"], header, data, result)
     report = audit(model, float(duration), mesh_study=mesh_study, result_flows=(result, flows))
     report.meta["run_dir"] = str(d)
     return report
 
 
-def _compare_csv(path: Path, result: Any) -> None:
-    with open(path) as fh:
-        header = fh.readline().strip().split(",")
+def _short(value: Any) -> str:
+    text = json.dumps(value) if not isinstance(value, float) else repr(value)
+    return text if len(text) <= 40 else text[:40] + "..."
+
+
+def _read_summary(path: Path) -> dict[str, Any]:
+    from vdcgraph.description.loader import read_bytes_limited
+
+    raw = read_bytes_limited(path, str(path), what="summary.json")
     try:
-        data = np.loadtxt(path, delimiter=",", skiprows=1, ndmin=2)
+        value = json.loads(raw.decode("utf-8"))
+    except UnicodeDecodeError as exc:
+        raise ConfigError(f"{path}: is not UTF-8 text (byte 0x{raw[exc.start]:02x} at offset {exc.start})") \
+            from None
+    except json.JSONDecodeError as exc:
+        raise ConfigError(f"{path}: is not JSON ({exc.msg} at line {exc.lineno} column {exc.colno})") from None
+    except RecursionError:
+        raise ConfigError(f"{path}: is not a summary (nested too deeply)") from None
+    if not isinstance(value, dict):
+        kind = {list: "a list", str: "a string", type(None): "null", bool: "a boolean"}.get(type(value), "a number")
+        raise ConfigError(f"{path}: must be the JSON object simulate writes (got {kind})")
+    return value
+
+
+def _read_csv(path: Path, model: Any) -> tuple[list[str], np.ndarray]:
+    """The header and the rows of a saved timeseries.csv, refused in one line if it is not one."""
+    import math
+    import os
+    import stat
+
+    from vdcgraph.description.limits import steps
+
+    st = os.stat(path)
+    n = steps(model.simulation.duration, model.simulation.dt)
+    # %.12g values are at most 19 characters and a comma; a few hundred columns at most
+    limit = int(n * 20 * 400) + (1 << 20)
+    if not stat.S_ISREG(st.st_mode) or st.st_size > limit:
+        raise ConfigError(f"{path}: is not a regular file of at most {limit} bytes "
+                          f"(a run of {math.floor(n)} samples)")
+    try:
+        with open(path, encoding="utf-8", newline="") as fh:
+            header = fh.readline().strip().split(",")
+            data = np.loadtxt(fh, delimiter=",", ndmin=2)
+    except UnicodeDecodeError as exc:
+        raise ConfigError(f"{path}: is not UTF-8 text (byte 0x{exc.object[exc.start]:02x})") from None
     except ValueError as exc:
-        raise ConfigError(f"{path}: unreadable ({exc})") from None
+        raise ConfigError(f"{path}: is not a table of numbers ({str(exc).splitlines()[0][:120]})") from None
+    if data.size and data.shape[1] != len(header):
+        raise ConfigError(f"{path}: {data.shape[1]} values per row but {len(header)} column names")
+    return header, data
+
+
+def _compare_csv(path: Path, header: list[str], data: np.ndarray, result: Any) -> None:
     if data.shape[0] != result.t.size:
         raise ConfigError(f"{path}: {data.shape[0]} samples, but re-running the robot gives {result.t.size}: "
                           "the run was not made from this robot.yaml (or with other options)")
@@ -822,7 +883,8 @@ def _compare_csv(path: Path, result: Any) -> None:
             raise ConfigError(f"{path}: column {name!r} is not produced by re-running the robot")
         # savetxt writes %.12g: relative 5e-12 of each value, plus a floor for values near zero
         tol = 1e-11 * np.abs(ref) + 1e-11 * max(float(np.abs(ref).max()), 1e-300)
-        bad = np.abs(data[:, j] - ref) > tol
+        # written as "not within": a NaN (or inf) in the file compares False to everything, so it fails
+        bad = ~(np.abs(data[:, j] - ref) <= tol)
         if bad.any():
             i = int(np.argmax(bad))
             raise ConfigError(f"{path}: column {name!r} differs from the re-run at t = {result.t[i]:.6g} s "
@@ -837,22 +899,39 @@ def run_cli(args: argparse.Namespace) -> int:
     """Run ``vdcgraph audit``; returns 0 (pass/warn), 1 (a check fails); ConfigError for bad input."""
     import sys
 
+    from vdcgraph.cli import apply_overrides, check_duration_flag
+    from vdcgraph.files import prepare_out_dir
+
+    if "\0" in args.target:
+        raise ConfigError(f"{args.target!r}: a file name cannot hold a NUL byte")
     target = Path(args.target)
     mesh = not getattr(args, "no_mesh_study", False)
+    # The output folder is checked (and created) before the run, so that an unusable one costs nothing.
+    flag = "--out" if args.out else "the default output folder"
     if target.is_dir():
         if args.duration is not None:
             raise ConfigError("--duration applies to a robot FILE, not to a saved run (it has its own)")
+        out = prepare_out_dir(Path(args.out) if args.out else target / "audit", flag)
         report = audit_run_dir(target, mesh_study=mesh)
-        out = Path(args.out) if args.out else target / "audit"
     else:
         from vdcgraph.description import load_robot
 
-        if args.duration is not None and not args.duration > 0:
-            raise ConfigError(f"--duration must be > 0 (got {args.duration})")
+        if args.duration is not None:
+            check_duration_flag(args.duration)
         model = load_robot(args.target)
+        if args.duration is not None:  # the step and memory bounds, with the flag's name
+            apply_overrides(model, {"simulation": {"duration": args.duration}}, [f"--duration {args.duration:g}"])
+        out = prepare_out_dir(Path(args.out) if args.out else Path("runs") / model.name / "audit", flag)
         report = audit(model, args.duration, mesh_study=mesh)
-        out = Path(args.out) if args.out else Path("runs") / model.name / "audit"
+    from vdcgraph import interrupts
+
+    signum = interrupts.requested()
+    if signum is not None:  # the run stopped early: keep the audit of what was computed
+        report.meta["interrupted"] = True
     report.write(out)
+    if signum is not None:
+        print(f"interrupted: the audit covers the samples before the signal -> {out}/", file=sys.stderr)
+        return 128 + signum
     if getattr(args, "json", False):
         print(json.dumps(report.to_dict(), indent=2))
     elif not getattr(args, "quiet", False):

@@ -13,6 +13,8 @@ from typing import Any
 
 import numpy as np
 
+from vdcgraph.files import atomic_open, prepare_out_dir, write_atomic
+
 __all__ = ["STYLE", "png_bytes", "write_report"]
 
 _BADGE = {"pass": "#2e7d32", "warn": "#ef6c00", "fail": "#c62828"}
@@ -151,14 +153,16 @@ def _write_series(series: dict[str, Any], path: Path) -> None:
     if not n:
         return
     names = ["t", *[k for k in cols if k != "t"]]
-    np.savetxt(path, np.column_stack([cols[k] for k in names]), delimiter=",", header=",".join(names),
-               comments="", fmt="%.12g")
+    with atomic_open(path, "w", encoding="utf-8", newline="") as fh:
+        np.savetxt(fh, np.column_stack([cols[k] for k in names]), delimiter=",", header=",".join(names),
+                   comments="", fmt="%.12g")
 
 
 def write_report(report: Any, out: Path) -> Path:
-    out.mkdir(parents=True, exist_ok=True)
+    """Write audit.json, audit_series.csv, report.md and report.html into ``out``, each atomically."""
+    out = prepare_out_dir(out, "output folder")
     data = report.to_dict()
-    (out / "audit.json").write_text(json.dumps(data, indent=2) + "\n")
+    write_atomic(out / "audit.json", json.dumps(data, indent=2) + "\n")
     _write_series(report.series, out / "audit_series.csv")
     meta = report.meta
     head = (f"robot {report.robot}; propagation {meta.get('propagation')}"
@@ -171,7 +175,7 @@ def write_report(report: Any, out: Path) -> Path:
     md += ["", "Tolerances (pass / warn, relative): " + ", ".join(
         f"{k} {v['pass']:g} / {v['warn']:g}" for k, v in data["tolerances"].items()), ""]
     md += ["Figures: see report.html.", ""]
-    (out / "report.md").write_text("\n".join(md))
+    write_atomic(out / "report.md", "\n".join(md))
     figs = _figures(report)
     esc = html.escape
     rows = "".join(
@@ -185,5 +189,5 @@ def write_report(report: Any, out: Path) -> Path:
             f"{report.verdict}</span></h1><p>{esc(head)}</p>"
             f"<table><tr><th>check</th><th>kind</th><th>verdict</th><th>value</th><th>reason</th></tr>{rows}</table>"
             f"{body}</body></html>")
-    (out / "report.html").write_text(page)
+    write_atomic(out / "report.html", page)
     return out

@@ -31,6 +31,7 @@ __all__ = [
     "SubsystemEntry",
     "bundled_robot_path",
     "bundled_robots",
+    "decode_source",
     "read_bytes_limited",
     "read_description",
     "read_source",
@@ -208,8 +209,13 @@ def read_source(path: Path, display: str) -> tuple[str, bytes]:
     """The text and bytes of a robot file, with located errors for unreadable, special, oversized or
     non-UTF-8 files (see :func:`read_bytes_limited`)."""
     data = read_bytes_limited(path, display, what="robot file")
+    return decode_source(data, display), data
+
+
+def decode_source(data: bytes, display: str) -> str:
+    """``data`` decoded as UTF-8 (a leading BOM dropped), or a ConfigError located at the first bad byte."""
     try:
-        return data.decode("utf-8-sig"), data
+        return data.decode("utf-8-sig")
     except UnicodeDecodeError as exc:
         line = data[: exc.start].count(b"\n") + 1
         col = exc.start - (data.rfind(b"\n", 0, exc.start) + 1) + 1

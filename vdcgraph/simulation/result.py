@@ -59,21 +59,26 @@ class SimulationResult:
         return self.t if name == "t" else self.series[name]
 
     def save(self, out_dir: str | os.PathLike[str]) -> Path:
-        """Write ``timeseries.csv``, ``summary.json`` and ``robot.yaml`` into ``out_dir`` (created if needed).
+        """Write ``timeseries.csv``, ``robot.yaml`` and ``summary.json`` into ``out_dir`` (created if needed).
 
-        Files are written to a temporary name and renamed, so a reader never sees half a file.
+        Each file is written to a uniquely named temporary file and renamed
+        (:func:`vdcgraph.files.write_atomic`), so a reader never sees half a file and two runs saving to
+        one folder never collide. ``summary.json`` comes last: its presence means the run is complete.
+
+        Raises
+        ------
+        ConfigError
+            When ``out_dir`` cannot be created or written (see :func:`vdcgraph.files.prepare_out_dir`).
         """
-        out = Path(out_dir)
-        out.mkdir(parents=True, exist_ok=True)
+        from vdcgraph.files import atomic_open, prepare_out_dir, write_atomic
+
+        out = prepare_out_dir(out_dir, "output folder")
         names = ["t", *self.series]
         data = np.column_stack([self.t, *self.series.values()]) if self.t.size else np.zeros((0, len(names)))
-        tmp = out / "timeseries.csv.tmp"
-        np.savetxt(tmp, data, delimiter=",", header=",".join(names), comments="", fmt="%.12g")
-        tmp.replace(out / "timeseries.csv")
+        with atomic_open(out / "timeseries.csv", "w", encoding="utf-8", newline="") as fh:
+            np.savetxt(fh, data, delimiter=",", header=",".join(names), comments="", fmt="%.12g")
         if self.model is not None and getattr(self.model, "source_text", None):
             # The exact description that produced the run, so the run can be re-derived and audited.
-            (out / "robot.yaml").write_text(self.model.source_text)
-        tmp = out / "summary.json.tmp"
-        tmp.write_text(json.dumps(self.summary, indent=2, sort_keys=False) + "\n")
-        tmp.replace(out / "summary.json")
+            write_atomic(out / "robot.yaml", self.model.source_text)
+        write_atomic(out / "summary.json", json.dumps(self.summary, indent=2, sort_keys=False) + "\n")
         return out

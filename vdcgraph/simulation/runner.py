@@ -15,8 +15,10 @@ from typing import Any
 
 import numpy as np
 
-from vdcgraph import control
+from vdcgraph import control, interrupts
 from vdcgraph import plant as plant_mod
+from vdcgraph.description.limits import MAX_STEPS, steps
+from vdcgraph.errors import ConfigError
 from vdcgraph.plant.sensors import build_sensors
 from vdcgraph.simulation.result import SimulationResult
 
@@ -64,11 +66,22 @@ def simulate(
     -------
     SimulationResult
         With ``summary["diverged"]`` set (and ``diverged_at``) if the run blew up; the series then stop
-        at the last finite sample.
+        at the last finite sample. Run from the command line (:func:`vdcgraph.interrupts.handle_signals`),
+        a SIGINT or SIGTERM ends the loop at the next step with ``summary["interrupted"]`` true and the
+        samples computed so far.
+
+    Raises
+    ------
+    ConfigError
+        For a ``duration`` that is not finite and > 0 or makes more than
+        :data:`~vdcgraph.description.limits.MAX_STEPS` steps.
     """
     dt = float(model.simulation.dt)
     T = float(model.simulation.duration if duration is None else duration)
-    n = math.floor(T / dt + 1e-9) + 1
+    if not (math.isfinite(T) and T > 0) or steps(T, dt) > MAX_STEPS:
+        raise ConfigError(f"duration must be finite, > 0 and at most {MAX_STEPS} steps of dt = {dt:g} s "
+                          f"(got {T:g} s)")
+    n = int(steps(T, dt))
     P = plant if plant is not None else plant_mod.build_plant(model)
     C = controller if controller is not None else control.build(model)
     t = np.arange(n) * dt
@@ -91,40 +104,48 @@ def simulate(
     snaps_s: list[np.ndarray] = []
     limit = _EXPLODE_LENGTHS * sum(m.length for m in P.assembly.links)
     report = max(1, n // 100)
+    t0 = time.perf_counter()
+    measure, step, cstep = P.measure, P.step, C.step
+    stop = interrupts.requested
     diverged_at: float | None = None
     why = ""
     k_end = n
-    t0 = time.perf_counter()
-    measure, step, cstep = P.measure, P.step, C.step
-    for k in range(n):
-        y = measure(x)
-        if noisy:
-            y += noise[k]  # type: ignore[index]
-            sensors.quantize(y)
-        meas_log[k] = y
-        cstep(s, y, ref[k], u, ctrl_log[k])
-        commands_finite = u.size == 0 or (abs(u[0]) < math.inf and abs(u[-1]) < math.inf)
-        if not (commands_finite and abs(y).max() < limit):  # NaN compares False: caught here too
-            diverged_at = k * dt
-            why = "non-finite command" if not np.isfinite(u).all() else "exploding deflection"
-            k_end = k
-            break
-        if observer is not None:
-            observer(k, x, s, y, u)
-        if snapshot_every and k % snapshot_every == 0:
-            snaps_k.append(k)
-            snaps_x.append(x.copy())
-            snaps_s.append(s.copy())
-        if loads_in_step:
-            u_all[:n_u] = u
-            u_all[n_u:] = load_values[k]
-            step(x, u_all)
-        else:
-            step(x, u)
-        if load_G is not None:
-            x += load_G @ load_values[k]  # external loads: the plant feels them, the controller does not
-        if progress is not None and k % report == 0:
-            progress(k, n)
+    interrupted = False
+    # Overflow on the way to a divergence is expected and caught below by the explicit finiteness test;
+    # numpy's warnings would only print noise before the divergence message.
+    with interrupts.polling(), np.errstate(over="ignore", invalid="ignore", divide="ignore"):
+        for k in range(n):
+            if stop() is not None:
+                k_end, interrupted = k, True
+                break
+            y = measure(x)
+            if noisy:
+                y += noise[k]  # type: ignore[index]
+                sensors.quantize(y)
+            meas_log[k] = y
+            cstep(s, y, ref[k], u, ctrl_log[k])
+            commands_finite = u.size == 0 or (abs(u[0]) < math.inf and abs(u[-1]) < math.inf)
+            if not (commands_finite and abs(y).max() < limit):  # NaN compares False: caught here too
+                diverged_at = k * dt
+                why = "non-finite command" if not np.isfinite(u).all() else "exploding deflection"
+                k_end = k
+                break
+            if observer is not None:
+                observer(k, x, s, y, u)
+            if snapshot_every and k % snapshot_every == 0:
+                snaps_k.append(k)
+                snaps_x.append(x.copy())
+                snaps_s.append(s.copy())
+            if loads_in_step:
+                u_all[:n_u] = u
+                u_all[n_u:] = load_values[k]
+                step(x, u_all)
+            else:
+                step(x, u)
+            if load_G is not None:
+                x += load_G @ load_values[k]  # external loads: the plant feels them, the controller does not
+            if progress is not None and k % report == 0:
+                progress(k, n)
     wall = time.perf_counter() - t0
     if progress is not None:
         progress(k_end, n)
@@ -136,7 +157,8 @@ def simulate(
     summary = _summary(model, t, series, wall, diverged_at, why, T, dt, P.input_names, _tip_link_prefix(P))
     if getattr(model.plant, "model", "small_motion") != "small_motion":
         summary.update(_pose_summary(model, series))
-    if noisy:
+    summary["interrupted"] = interrupted
+    if noisy and not interrupted:  # an interrupted run was asked to stop: no noise-free twin
         clean = simulate(model, duration=T, plant=P, controller=C, ideal_sensors=True)  # no observer: a twin
         m = min(clean.t.size, t.size)
         for name in P.input_names:  # every actuator command: base force and moment, joint torques
