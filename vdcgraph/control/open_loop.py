@@ -7,7 +7,6 @@ instants t_k and held (zero-order hold), exactly as a digital controller would a
 
 from __future__ import annotations
 
-import csv
 from dataclasses import dataclass
 from typing import Any
 
@@ -49,12 +48,17 @@ def sample_signal(sig: Any, t: NDArray[np.float64]) -> NDArray[np.float64]:
 
 
 def _read_csv_columns(path: str, time_col: str, col: str) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
-    with open(path, newline="") as fh:
-        rows = list(csv.DictReader(fh))
-    times = np.array([float(r[time_col]) for r in rows])
-    values = np.array([float(r[col]) for r in rows])
-    order = np.argsort(times, kind="stable")
-    return times[order], values[order]
+    # Checked when the robot was loaded; read again the same way, so that a file changed since is a
+    # one-line error too.
+    from pathlib import Path
+
+    from vdcgraph.description.sections import read_csv_signal
+    from vdcgraph.errors import ConfigError
+
+    try:
+        return read_csv_signal(Path(path), path, time_col, col, quote=False)
+    except ValueError as exc:
+        raise ConfigError(f"{path}: {exc}") from None
 
 
 @dataclass(frozen=True)

@@ -16,6 +16,7 @@ from typing import Any, Literal, Union
 
 from vdcgraph.description.schema import (
     INVALID,
+    MAX_MAGNITUDE,
     Context,
     Integer,
     MappingOf,
@@ -253,12 +254,17 @@ class CsvSignal:
         Column of the values.
     time_column : str
         Column of the times [s]. Default ``"t"``.
+    allow_outside : bool
+        Read a file outside the robot file's folder (and its subfolders). Default false: a robot file
+        names data that travels with it, and one from elsewhere must not make vdcgraph read (and quote in
+        its errors) any file the user can read.
     """
 
     type: Literal["csv"] = "csv"
     file: str = param("str", doc="CSV file, relative to the robot file")
     column: str = param("str", doc="column of the values")
     time_column: str = param("str", default="t", doc="column of the times [s]")
+    allow_outside: bool = param("bool", default=False, doc="allow a file outside the robot's folder")
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -283,32 +289,112 @@ class RampSignal:
 
 Signal = Union[ConstantSignal, SineSignal, RampSignal, CsvSignal]
 
+MAX_CSV_BYTES = 64 * 1024**2
+"""Largest CSV signal file [bytes]: 64 MiB, a million samples of a dozen columns."""
 
-def _check_csv(values: dict, node: YMap, path: str, ctx: Context) -> None:
-    base = Path(ctx.base_dir) if getattr(ctx, "base_dir", None) else Path.cwd()
-    p = Path(values["file"]).expanduser()
-    p = (base / p) if not p.is_absolute() else p
-    where = node.items.get("file", node)
-    if not p.is_file():
-        ctx.error(where, join_path(path, "file"), f"names no file (looked for {p})")
-        return
+
+def read_csv_signal(path: Path, display: str, time_column: str, column: str, *,
+                    quote: bool = True) -> tuple[Any, Any]:
+    """The ``(times, values)`` columns of a CSV signal file, sorted by time, as float arrays.
+
+    Raises
+    ------
+    ValueError
+        One line for a file that is not a regular UTF-8 CSV file under :data:`MAX_CSV_BYTES`, lacks a
+        column, has no rows or a cell that is not a finite number (named by line and column; its text is
+        quoted only when ``quote``, i.e. for files in the robot's folder).
+    """
+    import numpy as np
+
+    from vdcgraph.description.loader import read_bytes_limited
+    from vdcgraph.errors import ConfigError
+
     try:
-        with open(p, newline="", encoding="utf-8") as fh:
-            reader = csv.reader(fh)
-            header = [h.strip() for h in next(reader, [])]
-            first = next(reader, None)
-    except (OSError, UnicodeDecodeError, csv.Error) as exc:
-        ctx.error(where, join_path(path, "file"), f"cannot be read as CSV ({exc})")
-        return
+        text = read_bytes_limited(path, display, MAX_CSV_BYTES, what="CSV file").decode("utf-8-sig")
+    except ConfigError as exc:
+        raise ValueError(exc.message) from None
+    except UnicodeDecodeError as exc:
+        raise ValueError(f"is not UTF-8 text (byte 0x{exc.object[exc.start]:02x} at offset {exc.start})") from None
+    try:
+        rows = list(csv.reader(text.splitlines()))
+    except csv.Error as exc:
+        raise ValueError(f"is not CSV ({exc})") from None
+    header = [h.strip() for h in rows[0]] if rows else []
+    missing = [c for c in (time_column, column) if c not in header]
+    if missing:
+        listing = f" (columns: {', '.join(header) or 'none'})" if quote else ""
+        raise ValueError(f"has no column '{missing[0]}'{did_you_mean(missing[0], header) if quote else ''}"
+                         f"{listing}")
+    body = [(i + 2, r) for i, r in enumerate(rows[1:]) if any(c.strip() for c in r)]
+    if not body:
+        raise ValueError("has a header but no data rows")
+    out = []
+    for col in (time_column, column):
+        j = header.index(col)
+        vals = []
+        for line, r in body:
+            cell = r[j].strip() if j < len(r) else ""
+            try:
+                v = float(cell)
+            except ValueError:
+                v = math.nan
+            if not (math.isfinite(v) and abs(v) <= MAX_MAGNITUDE):
+                got = f" (got {cell[:20]!r})" if quote else ""
+                raise ValueError(f"line {line}, column '{col}': must be a finite number of magnitude at most "
+                                 f"{fmt(MAX_MAGNITUDE)}{got}")
+            vals.append(v)
+        out.append(np.array(vals))
+    order = np.argsort(out[0], kind="stable")
+    return out[0][order], out[1][order]
+
+
+def _check_csv_columns(p: Path, values: dict, node: YMap, path: str, ctx: Context) -> bool:
+    """Both columns named in the header of a CSV file of the robot's folder (each missing one reported)."""
+    try:
+        with open(p, newline="", encoding="utf-8-sig") as fh:
+            header = [h.strip() for h in next(csv.reader([fh.readline(4096)]), [])]
+    except (OSError, UnicodeDecodeError, csv.Error):
+        return True  # read_csv_signal says what is wrong with it
+    ok = True
     for key in ("column", "time_column"):
         col = values[key]
         if col not in header:
             ctx.error(node.items.get(key, node), join_path(path, key),
                       f"'{col}' is not a column of {p.name}{did_you_mean(col, header)} "
                       f"(columns: {', '.join(header) or 'none'})")
-    if first is None:
-        ctx.error(where, join_path(path, "file"), f"has a header but no data rows ({p})")
-    values["file"] = str(p.resolve())
+            ok = False
+    return ok
+
+
+def _check_csv(values: dict, node: YMap, path: str, ctx: Context) -> None:
+    base = Path(ctx.base_dir) if getattr(ctx, "base_dir", None) else Path.cwd()
+    where = node.items.get("file", node)
+    fpath = join_path(path, "file")
+    if "\0" in values["file"]:
+        ctx.error(where, fpath, "cannot hold a NUL byte")
+        return
+    p = Path(values["file"]).expanduser()
+    p = ((base / p) if not p.is_absolute() else p).resolve()
+    inside = p.is_relative_to(base.resolve())
+    if not inside and not values["allow_outside"]:
+        ctx.error(where, fpath, f"names a file outside the robot file's folder {base} (got {values['file']}); "
+                                f"write allow_outside: true beside it to read it anyway")
+        return
+    if not p.is_file():
+        ctx.error(where, fpath, f"names no file (looked for {p})")
+        return
+    if inside and not _check_csv_columns(p, values, node, path, ctx):
+        return
+    try:
+        read_csv_signal(p, str(p), values["time_column"], values["column"], quote=inside)
+    except ValueError as exc:
+        key = "file"
+        text = str(exc)
+        if text.startswith("has no column '"):
+            key = "time_column" if text.split("'")[1] == values["time_column"] else "column"
+        ctx.error(node.items.get(key, node), join_path(path, key), f"{p.name} {text}")
+        return
+    values["file"] = str(p)
 
 
 SIGNAL = Tagged(
