@@ -394,7 +394,10 @@ def _simulate(args: argparse.Namespace) -> int:
     wants_rerun = rerun_log.enabled(args)
     every = rerun_log.snapshot_every_for_args(args, model.simulation.dt) if wants_rerun else None
     try:
-        result = simulate(model, progress=progress, snapshot_every=every)
+        # From here a first SIGINT/SIGTERM only asks the run to stop at its next step (before the first
+        # one if the plant is still being built); what was computed is saved below.
+        with interrupts.polling():
+            result = simulate(model, progress=progress, snapshot_every=every)
     finally:
         if progress is not None:
             progress.close()

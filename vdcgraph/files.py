@@ -50,9 +50,9 @@ def prepare_out_dir(path: str | os.PathLike[str], flag: str = "--out") -> Path:
     if "\0" in text:
         raise ConfigError(f"{flag} {shown!r}: a folder name cannot hold a NUL byte")
     out = Path(text)
-    if out.exists() and not out.is_dir():
-        raise ConfigError(f"{flag} {shown}: exists and is not a folder")
     try:
+        if out.exists() and not out.is_dir():
+            raise ConfigError(f"{flag} {shown}: exists and is not a folder")
         out.mkdir(parents=True, exist_ok=True)
     except OSError as exc:
         raise ConfigError(f"{flag} {shown}: cannot be created ({_why(exc)})") from None

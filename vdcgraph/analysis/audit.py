@@ -169,6 +169,21 @@ def _prepare(model: Any, controller: Any, plant: Any) -> tuple[Any, Any]:
     return P, C
 
 
+def _check_audit_size(model: Any, T: float) -> None:
+    """Refuse, before it starts, an audit whose records would exceed the memory bound of a run."""
+    from vdcgraph.description.limits import (MAX_RUN_BYTES, MAX_STEPS, plant_coordinates, run_bytes, steps,
+                                             subsystem_table)
+
+    n = steps(T, float(model.simulation.dt)) if np.isfinite(T) and T > 0 else np.inf
+    table = subsystem_table(model.subsystems)
+    need = run_bytes(n, table, plant_coordinates(table, int(model.plant.elements))[0], audit=True) \
+        if n <= MAX_STEPS else np.inf
+    if need > MAX_RUN_BYTES:
+        raise ConfigError(f"{model.source_path or model.name}: an audit of {T:g} s ({n:g} steps) would record "
+                          f"about {need / 2**30:.1f} GiB, more than the {MAX_RUN_BYTES / 2**30:g} GiB a run may "
+                          "take; audit a shorter run (--duration)")
+
+
 def record(model: Any, duration: float | None = None, *, controller: Any = None, plant: Any = None
            ) -> tuple[Any, Flows]:
     """Simulate with the audit's recorder and compute the flows: ``(result, flows)``."""
@@ -176,6 +191,7 @@ def record(model: Any, duration: float | None = None, *, controller: Any = None,
     from vdcgraph.simulation import simulate
 
     T = float(model.simulation.duration if duration is None else duration)
+    _check_audit_size(model, T)
     P, C = _prepare(model, controller, plant)
     # One flexible link on a free base (the seed paper's robot) keeps its dedicated audit for now: the graph
     # audit compares the end effector's unfiltered (49)-(50) with the jet-filtered tip wrench the series

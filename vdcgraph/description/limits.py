@@ -92,15 +92,20 @@ def plant_coordinates(subsystems: Mapping[str, tuple[str, Any]], elements: int) 
     return n_z, n_rigid
 
 
-def run_bytes(n_steps: float, subsystems: Mapping[str, tuple[str, Any]], n_z: int) -> float:
+def run_bytes(n_steps: float, subsystems: Mapping[str, tuple[str, Any]], n_z: int, *,
+              audit: bool = False) -> float:
     """Estimated memory of a run's logs [bytes]: 8 bytes x steps x numbers kept per step.
 
-    Per step a run keeps its measurements and controller log (about 8 columns per subsystem, each held
-    about 6 times over: log, noise, series, noise-free twin, CSV table, audit), and the audit keeps the
-    plant state and its velocity (4 n_z) and the field of every section (2 per section).
+    A run logs about 6 columns per subsystem, each held about 12 times over (logs, references, noise,
+    series, the CSV table), and the plant state and its velocity (4 n_z). The audit also records every
+    port's flows and the fields of the sections: about 500 numbers per subsystem per step, plus 2 per
+    section. Calibrated on the bundled robots (a 60 s run of paper_system1 takes 41 MB, a 20 s audit
+    of system1_robust 240 MB) and rounded up.
     """
-    sections = sum(int(getattr(p, "sections", 0)) for t, p in subsystems.values() if t == "flexible_link")
-    per_step = 6 * (8 * len(subsystems) + 8) + 4 * n_z + 2 * sections
+    per_step = 72 * len(subsystems) + 4 * n_z
+    if audit:
+        sections = sum(int(getattr(p, "sections", 0)) for t, p in subsystems.values() if t == "flexible_link")
+        per_step += 500 * len(subsystems) + 2 * sections
     return 8.0 * n_steps * per_step
 
 

@@ -1,0 +1,47 @@
+"""The hostile-input corpus (issue 20) under pytest: one test per case of :mod:`tests.hostile.corpus`.
+
+Each case is a subprocess with a 2 GB address-space limit and a timeout; see the corpus module for what
+"clean" means. By default the cases of ``corpus.QUICK`` run (every kind, about 30 s); all of them with
+``VDCGRAPH_SLOW=1``, and always with ``python tests/hostile/corpus.py`` (run by ``.ci/run``).
+"""
+
+from __future__ import annotations
+
+import os
+import sys
+from pathlib import Path
+
+import pytest
+
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+import corpus  # noqa: E402
+
+SLOW = os.environ.get("VDCGRAPH_SLOW") == "1"
+CASES = corpus.cases()
+
+
+@pytest.mark.parametrize("case", CASES, ids=[c.id for c in CASES])
+def test_case_is_clean(case: corpus.Case, tmp_path: Path) -> None:
+    if case.id not in corpus.QUICK and not SLOW:
+        pytest.skip("not in corpus.QUICK: VDCGRAPH_SLOW=1 or python tests/hostile/corpus.py")
+    outcome = corpus.run_case(case, tmp_path)
+    assert corpus.problems(case, outcome) == [], outcome.stderr[-2000:]
+
+
+def test_every_kind_has_a_case() -> None:
+    kinds = {c.kind for c in CASES}
+    assert kinds == {"names", "limits", "flags", "numbers", "out", "run_dir", "accepts"}
+    assert all(sum(c.kind == k and c.id in corpus.QUICK for c in CASES) >= 1 for k in kinds)
+    assert corpus.QUICK <= {c.id for c in CASES}
+
+
+def test_the_harness_sees_a_bad_case(tmp_path: Path) -> None:
+    """The checks can fail: a write outside the output folder, a wrong exit status, a traceback."""
+    case = corpus.Case("harness.outside", "names", ["simulate", "{in}/r.yaml", "--quiet", "--out", "{root}/x"],
+                       {"r.yaml": corpus.minimal()}, expect=(2,), out="runs")
+    why = corpus.problems(case, corpus.run_case(case, tmp_path))
+    assert any("wrote outside" in w for w in why) and any("exit 0" in w for w in why)
+    case = corpus.Case("harness.traceback", "limits", ["validate", "{in}/r.yaml"],
+                       {"r.yaml": corpus.minimal()}, expect=(0,))
+    case.argv = ["--version"]  # exits 0, prints no traceback: clean
+    assert corpus.problems(case, corpus.run_case(case, tmp_path / "b")) == []
