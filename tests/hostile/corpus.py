@@ -409,7 +409,8 @@ def cases() -> list[Case]:
 
     # -- names are names ---------------------------------------------------------------------------
     for cid, name in (("dotdot", '"../../x"'), ("dot", '".."'), ("abs", '"{root}/abs"'), ("nul", '"a\\0b"'),
-                      ("long", "n" * 5000), ("slash", '"a/b"'), ("space", '"my robot"')):
+                      ("long", "n" * 5000), ("slash", '"a/b"'), ("space", '"my robot"'), ("unicode", '"rob\u00f6t"'),
+                      ("dash", '"-rf"'), ("number", "123.0"), ("empty", '""')):
         add(Case(f"name.{cid}.simulate", "names", sim, {"r.yaml": minimal(name=name)}, expect=(2,),
                  out="runs"))
     add(Case("name.dotdot.audit", "names", ["audit", "{in}/r.yaml", "--quiet"],
@@ -422,6 +423,19 @@ def cases() -> list[Case]:
              {"bomb.yaml": BILLION_LAUGHS}, timeout=20, check=stderr_has("alias")))
     add(Case("limits.alias_bomb.audit_run_dir", "limits", ["audit", "{in}/run", "--quiet"],
              setup=_run_dir_setup(BILLION_LAUGHS.encode()), timeout=20, out="in/run"))
+    add(Case("limits.deep_nesting", "limits", ["validate", "{in}/deep.yaml"],
+             {"deep.yaml": "schema_version: 1\nname: d\nsubsystems: " + "[" * 50000 + "]" * 50000
+              + "\nconnections: []\n"}, timeout=20))
+    add(Case("limits.int_5000_digits", "limits", ["validate", "{in}/r.yaml"],
+             {"r.yaml": minimal(sections="9" * 5000)}, check=stderr_has("5000 digits")))
+    add(Case("limits.int_400_digits_as_float", "limits", ["validate", "{in}/r.yaml"],
+             {"r.yaml": minimal(rho="1" + "0" * 400)}))
+    add(Case("limits.describe_alias_bomb", "limits", ["describe", "{in}/bomb.yaml", "--json"],
+             {"bomb.yaml": BILLION_LAUGHS}, timeout=20))
+    add(Case("limits.symlink_dev_zero", "limits", ["validate", "{in}/z.yaml"],
+             setup=lambda i, w: os.symlink("/dev/zero", i / "z.yaml"), timeout=10))
+    add(Case("limits.dt_1e-300", "limits", ["validate", "{in}/r.yaml"],
+             {"r.yaml": minimal(rest="simulation: {dt: 1e-300, duration: 1e-300}")}))
     add(Case("limits.fifo", "limits", ["validate", "{in}/fifo.yaml"], setup=_mkfifo, timeout=10))
     add(Case("limits.dev_zero", "limits", ["validate", "/dev/zero"], timeout=10))
     add(Case("limits.huge_file", "limits", ["validate", "{in}/big.yaml"],
@@ -519,6 +533,9 @@ def cases() -> list[Case]:
                  else _run_dir_setup(good, summary))
         add(Case(f"run_dir.summary_{cid}", "run_dir", ["audit", "{in}/run", "--quiet"], setup=setup,
                  out="in/run", timeout=30))
+    add(Case("run_dir.summary_deep", "run_dir", ["audit", "{in}/run", "--quiet"],
+             setup=_run_dir_setup(good, summary_raw=b"[" * 100000 + b"]" * 100000), out="in/run"))
+    add(Case("run_dir.not_a_run", "run_dir", ["audit", "{in}", "--quiet"], out="in"))
     add(Case("run_dir.summary_not_utf8", "run_dir", ["audit", "{in}/run", "--quiet"],
              setup=_run_dir_setup(good, summary_raw=b'{"duration": "\xff\xfe"}'), out="in/run"))
     add(Case("run_dir.robot_not_utf8", "run_dir", ["audit", "{in}/run", "--quiet"],

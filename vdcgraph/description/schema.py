@@ -29,7 +29,7 @@ from collections.abc import Callable, Iterable, Mapping, Sequence
 from dataclasses import dataclass
 from typing import Any
 
-from vdcgraph.description.yaml_source import YMap, YNode, YScalar
+from vdcgraph.description.yaml_source import YMap, YNode, YScalar, shown
 from vdcgraph.errors import ConfigError, ConfigErrors, Location
 
 __all__ = [
@@ -157,8 +157,8 @@ class Kind:
 def _got(node: YNode) -> str:
     if isinstance(node, YScalar):
         if node.value is None:
-            return "null" if node.raw in ("", "~", "null", "Null", "NULL") else node.raw
-        return node.raw
+            return "null" if node.raw in ("", "~", "null", "Null", "NULL") else shown(node.raw)
+        return shown(node.raw)
     return node.kind_name
 
 
@@ -225,7 +225,10 @@ class Number(_Bounded):
             hint = _yaml11_surprise(node)
             if hint:
                 return ctx.error(node, path, f"is ambiguous (got {node.raw}): {hint}")
-            return float(v)
+            try:
+                return float(v)
+            except OverflowError:  # an integer of more than 308 digits
+                return ctx.error(node, path, f"must be a finite number (got {_got(node)})")
         if isinstance(v, float):
             return v
         if v is None:
@@ -271,10 +274,13 @@ class Integer(_Bounded):
             if hint:
                 return ctx.error(node, path, f"is ambiguous (got {node.raw}): {hint}")
             return self.check_bounds(v, node, path, ctx)
+        if isinstance(v, str) and not node.quoted and re.fullmatch(r"[-+]?[0-9_]{100,}", v.strip()):
+            return ctx.error(node, path, f"is an integer of {len(v.strip())} digits, far beyond any value of a "
+                                         "robot")
         if isinstance(v, float) or (isinstance(v, str) and _NUMBER_RE.match(v.strip())):
             if node.quoted:
                 return ctx.error(node, path, f"must be an integer (got the quoted string '{v}')")
-            return ctx.error(node, path, f"must be an integer, not a decimal number (got {node.raw})")
+            return ctx.error(node, path, f"must be an integer, not a decimal number (got {shown(node.raw)})")
         if v is None:
             return ctx.error(node, path, "must be an integer (got null)")
         return ctx.error(node, path, f"must be an integer (got {node.kind_name})")
@@ -302,7 +308,7 @@ class Text(Kind):
         if v is None:
             return ctx.error(node, path, f"must be {self.describe()} (got null)")
         if not isinstance(v, str):
-            return ctx.error(node, path, f"must be {self.describe()} (got number {node.raw}"
+            return ctx.error(node, path, f"must be {self.describe()} (got number {shown(node.raw)}"
                                          + ("" if self.choices else "; quote it if you mean text") + ")")
         if self.choices is not None and v not in self.choices:
             return ctx.error(node, path, f"must be one of {', '.join(self.choices)} "

@@ -612,7 +612,8 @@ class SimulationConfig:
         Simulated time [s] > 0. Default 10.
     """
 
-    dt: float = param("float", default=1e-3, gt=0, unit="s", doc="controller period")
+    # 1 ns is a 1 GHz controller; below it the sampled plant's exponentials of omega dt lose their digits
+    dt: float = param("float", default=1e-3, gt=0, ge=1e-9, unit="s", doc="controller period")
     duration: float = param("float", default=10.0, gt=0, unit="s", doc="simulated time")
 
 

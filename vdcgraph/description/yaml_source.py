@@ -27,7 +27,7 @@ import yaml
 
 from vdcgraph.errors import ConfigError, Location
 
-__all__ = ["MAX_NODES", "YMap", "YNode", "YScalar", "YSeq", "from_python", "parse_yaml", "to_python"]
+__all__ = ["MAX_DEPTH", "MAX_NODES", "YMap", "YNode", "YScalar", "YSeq", "from_python", "parse_yaml", "to_python"]
 
 try:  # the C composer is several times faster; marks are the same
     _Loader: Any = yaml.CSafeLoader
@@ -40,10 +40,18 @@ _TAG = "tag:yaml.org,2002:"
 _PLAIN_TAGS = frozenset(_TAG + t for t in ("str", "int", "float", "bool", "null", "seq", "map", "merge",
                                            "timestamp", "value"))
 
+MAX_DEPTH = 64
+"""Deepest nesting of lists and mappings: a robot file nests 4 or 5 levels; the tree is built recursively."""
+
 MAX_NODES = 100_000
 """Most nodes a document may expand to, aliases repeated at each use. The bundled robots have a few
 hundred; 100 000 is about what a robot file at the size limit (1 MB) could hold written out, and takes
 half a second and a few tens of MB to build, where a 1 KB alias bomb would otherwise take gigabytes."""
+
+
+def shown(raw: str, limit: int = 60) -> str:
+    """``raw`` as quoted in an error message: whole if short, else its start and its length."""
+    return raw if len(raw) <= limit else f"{raw[:40]}... ({len(raw)} characters)"
 
 
 @dataclass(eq=False)
@@ -80,8 +88,8 @@ class YScalar(YNode):
         if isinstance(v, bool):
             return f"boolean {self.raw}"
         if isinstance(v, (int, float)):
-            return f"number {self.raw}"
-        return f"string {self.raw!r}"
+            return f"number {shown(self.raw)}"
+        return f"string {shown(self.raw)!r}"
 
 
 @dataclass(eq=False)
@@ -124,7 +132,10 @@ def _scalar(node: yaml.ScalarNode, file: str) -> YScalar:
     if tag == _TAG + "str" or quoted:
         value: Any = node.value
     elif tag == _TAG + "int":
-        value = _CONSTRUCTOR.construct_yaml_int(node)
+        try:
+            value = _CONSTRUCTOR.construct_yaml_int(node)
+        except ValueError:  # beyond Python's 4300-digit limit of int(str): kept as text, the schema refuses it
+            value = node.value
     elif tag == _TAG + "float":
         value = _CONSTRUCTOR.construct_yaml_float(node)
     elif tag == _TAG + "bool":
@@ -172,6 +183,9 @@ class _Converter:
                 "recursive YAML alias (a node that contains itself)",
                 Location(self.file, mark.line + 1, mark.column + 1),
             )
+        if len(self._active) >= MAX_DEPTH:
+            raise ConfigError(f"lists and mappings nested more than {MAX_DEPTH} deep (a robot file nests "
+                              "4 or 5 levels)", self._location(node))
         self._active.add(id(node))
         try:
             if isinstance(node, yaml.SequenceNode):
@@ -220,6 +234,25 @@ class _Converter:
         return out
 
 
+def _check_depth(text: str, file: str) -> None:
+    """Refuse nesting beyond :data:`MAX_DEPTH` from the event stream, before composing.
+
+    The C composer recurses once per level on the C stack: 50 000 nested ``[`` crash the interpreter
+    outright, so the depth must be known before it runs. Parsing to events is flat (and takes a fraction
+    of the time composing does).
+    """
+    depth = 0
+    for event in yaml.parse(text, Loader=_Loader):
+        if isinstance(event, yaml.CollectionStartEvent):
+            depth += 1
+            if depth > MAX_DEPTH:
+                mark = event.start_mark
+                raise ConfigError(f"lists and mappings nested more than {MAX_DEPTH} deep (a robot file nests "
+                                  "4 or 5 levels)", Location(file, mark.line + 1, mark.column + 1))
+        elif isinstance(event, yaml.CollectionEndEvent):
+            depth -= 1
+
+
 def parse_yaml(text: str, file: str) -> tuple[YValue | None, list[ConfigError]]:
     """Parse one YAML document keeping marks.
 
@@ -243,7 +276,11 @@ def parse_yaml(text: str, file: str) -> tuple[YValue | None, list[ConfigError]]:
         On a YAML syntax error, located at the problem.
     """
     try:
+        _check_depth(text, file)
         node = yaml.compose(text, Loader=_Loader)
+    except RecursionError:  # the composer recurses once per level of nesting
+        raise ConfigError(f"lists and mappings nested far more than {MAX_DEPTH} deep (a robot file nests "
+                          "4 or 5 levels)", Location(file)) from None
     except yaml.MarkedYAMLError as exc:
         mark = exc.problem_mark or exc.context_mark
         what = exc.problem or "invalid YAML"
