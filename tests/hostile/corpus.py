@@ -575,6 +575,23 @@ def cases() -> list[Case]:
         "controller: {type: vdc, propagation: marching, base_damper: backward_difference}\n"
         "plant: {flexible_modes: all}\nsimulation: {dt: 1e-3, duration: 2}"))}, expect=(3,), out="runs",
         check=no_text("Warning", "overflow encountered")))
+    diverging = minimal(sections="100", rest=(
+        "task: {trajectory: {type: rest_to_rest, distance: 0.1, duration: 0.5}}\n"
+        "controller: {type: vdc, propagation: marching, base_damper: backward_difference}\n"
+        "plant: {flexible_modes: all}\nsimulation: {dt: 1e-3, duration: 2}"))
+    add(Case("accepts.audit_diverges_quietly", "accepts", ["audit", "{in}/r.yaml", "--quiet"],
+             {"r.yaml": diverging}, expect=(1,), out="runs", check=no_text("Warning", "overflow encountered"),
+             timeout=90))
+    add(Case("accepts.stability_diverging", "accepts", ["stability", "{in}/r.yaml"], {"r.yaml": diverging},
+             expect=(1,), check=no_text("Warning"), timeout=60))
+    for cid, rest in (("quantization_tiny", "sensors: {quantization: 1e-300}"),
+                      ("noise_huge", "sensors: {noise: {yl: 1e12}}")):
+        add(Case(f"accepts.{cid}", "accepts", sim, {"r.yaml": minimal(rest=rest + "\nsimulation: {duration: 0.05}")},
+                 expect=(0, 3), out="runs", check=no_text("Warning", "overflow encountered")))
+    add(Case("out.sigint_audit", "out", ["audit", "{in}/r.yaml", "--quiet", "--out", "o"],
+             {"r.yaml": robot("system1_robust", duration=60.0)}, expect=(130,), out="o",
+             signal_after=("o", signal.SIGINT), slow=True, timeout=120,
+             check=lambda o: None if (o.work / "o" / "audit.json").is_file() else "no audit.json kept"))
     return c
 
 

@@ -287,10 +287,10 @@ def test_chain10_assembles_and_locks_into_one_link():
 
 
 def test_massless_hinge_is_refused():
-    model = _robot(BASE_FREE + _link("link", 1.5) + "  j: {type: revolute_joint, k_q: 0, lambda_q: 0}\n",
-                   "  - [base.T, link.B]\n  - [link.T, j.B]")
-    with pytest.raises(ValueError, match="carry no inertia"):
-        assemble(model)
+    # At validate time (a located error), no longer when the plant is assembled.
+    with pytest.raises(ValueError, match=r"subsystems.j moves with nothing massive below it .* carry no inertia"):
+        _robot(BASE_FREE + _link("link", 1.5) + "  j: {type: revolute_joint, k_q: 0, lambda_q: 0}\n",
+               "  - [base.T, link.B]\n  - [link.T, j.B]")
 
 
 @pytest.mark.parametrize("robot", ["paper_system1", "system1_robust", "welded_pair", "two_link_arm",

@@ -36,7 +36,7 @@ def _check_inertia(desc: RobotDescription, g: nx.DiGraph, ctx: Context) -> None:
         t = s.type
         if t.moves is None or s.params is INVALID or not t.moves(s.params) or s.name not in g:
             continue
-        below = nx.descendants(g, s.name) if nx.is_directed_acyclic_graph(g) else set()
+        below = nx.descendants(g, s.name)
         if not any(entries[n].type.massive for n in below if n in entries):
             ctx.error(s.location, f"subsystems.{s.name}",
                       f"moves with nothing massive below it ({', '.join(below) or 'nothing'} hang(s) from it): "
@@ -51,6 +51,7 @@ def check_tree(desc: RobotDescription, g: nx.DiGraph, ctx: Context) -> None:
     graph); no root at all; cycles; required tip ports left free; a must-be-leaf type with children.
     Assumes each port is used at most once (checked by the loader), so every in-degree is <= 1.
     """
+    n_errors = len(ctx.errors)
     entries = {s.name: s for s in desc.subsystems}
     root_types = sorted({s.type.name for s in desc.subsystems if s.type.root != "never"}) or ["base"]
     for s in desc.subsystems:
@@ -85,7 +86,6 @@ def check_tree(desc: RobotDescription, g: nx.DiGraph, ctx: Context) -> None:
                   "have no root: every subsystem hangs from another, so the connections form a cycle "
                   f"(a robot needs one {' or '.join(root_types)} at its root)")
     by_index = {k: c for k, c in enumerate(desc.connections)}
-    _check_inertia(desc, g, ctx)
     for comp in nx.weakly_connected_components(g):
         if any(g.in_degree(n) == 0 for n in comp):
             continue
@@ -95,3 +95,5 @@ def check_tree(desc: RobotDescription, g: nx.DiGraph, ctx: Context) -> None:
         chain = " -> ".join([cycle[0][0]] + [v for _, v in cycle])
         ctx.error(first.location, f"connections[{first.index}]",
                   f"closes a cycle ({chain}); a robot graph must be a tree")
+    if len(ctx.errors) == n_errors:  # a consequence of the tree's shape: judged on a well-formed tree only
+        _check_inertia(desc, g, ctx)

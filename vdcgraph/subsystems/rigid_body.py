@@ -52,8 +52,8 @@ class RigidBodyParams:
     """
 
     # Lower bounds keep the mass matrix invertible in doubles; offsets within 10 km like link lengths.
-    mass: float = param("float", gt=0, ge=1e-6, unit="kg", doc="mass")
-    inertia: float = param("float", gt=0, ge=1e-9, unit="kg m^2", doc="inertia about B")
+    mass: float = param("float", gt=0, ge=1e-12, unit="kg", doc="mass")
+    inertia: float = param("float", gt=0, ge=1e-18, unit="kg m^2", doc="inertia about B")
     com: float = param("float", default=0.0, ge=-1e4, le=1e4, unit="m", doc="centre-of-mass offset from B along x")
     length: float = param("float", default=0.0, ge=0, le=1e4, unit="m", doc="drawn length")
     tips: dict = param(MappingOf("float", min_items=1, reserved=("B",), what="tip port name", ge=-1e4, le=1e4),
