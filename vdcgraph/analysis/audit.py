@@ -176,8 +176,9 @@ def _check_audit_size(model: Any, T: float) -> None:
 
     n = steps(T, float(model.simulation.dt)) if np.isfinite(T) and T > 0 else np.inf
     table = subsystem_table(model.subsystems)
-    need = run_bytes(n, table, plant_coordinates(table, int(model.plant.elements))[0], audit=True) \
-        if n <= MAX_STEPS else np.inf
+    loads = len(getattr(model, "disturbances", None) or {})
+    need = run_bytes(n, table, plant_coordinates(table, int(model.plant.elements))[0], audit=True,
+                     loads=loads) if n <= MAX_STEPS else np.inf
     if need > MAX_RUN_BYTES:
         raise ConfigError(f"{model.source_path or model.name}: an audit of {T:g} s ({n:g} steps) would record "
                           f"about {need / 2**30:.1f} GiB, more than the {MAX_RUN_BYTES / 2**30:g} GiB a run may "

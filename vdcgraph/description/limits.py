@@ -16,6 +16,7 @@ from vdcgraph.description.schema import INVALID, Context, fmt
 from vdcgraph.description.yaml_source import YMap, YNode
 
 __all__ = [
+    "MAX_DISTURBANCES",
     "MAX_ELEMENTS",
     "MAX_FILTER_ORDER",
     "MAX_PLANT_COORDINATES",
@@ -52,6 +53,10 @@ of order 2K + 2; beyond K = 10 (a jet of order 22) those derivatives are roundin
 MAX_FILTER_ORDER = 32
 """Cascaded first-order low-passes of a damper or the tip low-pass: each adds a state and 90 degrees of
 phase lag at high frequency; 4 is the default and more than 32 only delays the loop."""
+
+MAX_DISTURBANCES = 100
+"""External loads of one robot: each is sampled at every step and applied through the plant's response to
+it; 100 is one at every port of a 50-link chain."""
 
 MAX_SUBSTEPS = 100
 """Implicit-midpoint substeps per control period of the large-motion plant: each is a nonlinear solve, so a
@@ -93,16 +98,17 @@ def plant_coordinates(subsystems: Mapping[str, tuple[str, Any]], elements: int) 
 
 
 def run_bytes(n_steps: float, subsystems: Mapping[str, tuple[str, Any]], n_z: int, *,
-              audit: bool = False) -> float:
+              audit: bool = False, loads: int = 0) -> float:
     """Estimated memory of a run's logs [bytes]: 8 bytes x steps x numbers kept per step.
 
     A run logs about 6 columns per subsystem, each held about 12 times over (logs, references, noise,
     series, the CSV table), and the plant state and its velocity (4 n_z). The audit also records every
     port's flows and the fields of the sections: about 500 numbers per subsystem per step, plus 2 per
-    section. Calibrated on the bundled robots (a 60 s run of paper_system1 takes 41 MB, a 20 s audit
+    section. Each external load adds its sampled force and moment (6 numbers with copies). Calibrated on
+    the bundled robots (a 60 s run of paper_system1 takes 41 MB, a 20 s audit
     of system1_robust 240 MB) and rounded up.
     """
-    per_step = 72 * len(subsystems) + 4 * n_z
+    per_step = 72 * len(subsystems) + 4 * n_z + 6 * loads
     if audit:
         sections = sum(int(getattr(p, "sections", 0)) for t, p in subsystems.values() if t == "flexible_link")
         per_step += 500 * len(subsystems) + 2 * sections
@@ -158,7 +164,8 @@ def check_limits(sections: Mapping[str, Any], nodes: Mapping[str, YNode | None],
         ctx.error(_node(nodes, "plant", "flexible_modes"), "plant.flexible_modes",
                   f"asks for more flexible modes than the mesh has: {plant.elements} elements per link give "
                   f"{flexible} (got {plant.flexible_modes}; write 'all' to keep every mode)")
-    need = run_bytes(n, subsystems, n_z)
+    loads = sections.get("disturbances")
+    need = run_bytes(n, subsystems, n_z, loads=len(loads) if isinstance(loads, dict) else 0)
     if need > MAX_RUN_BYTES:
         ctx.error(where, "simulation.duration",
                   f"makes a run of {fmt(n)} steps whose logs would need about {need / 2**30:.1f} GiB, more "

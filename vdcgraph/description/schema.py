@@ -360,19 +360,22 @@ class MappingOf(Kind):
         Kind of every value (``"float"`` or a :class:`Kind`, e.g. a :class:`Tagged` trajectory).
     min_items : int
         Fewest entries allowed. Default 0.
+    max_items : int, optional
+        Most entries allowed. Default: no bound.
     reserved : sequence of str
         Names a key may not take (e.g. a port name already used by the type).
     what : str
         What a key names, for messages ("tip port name").
     """
 
-    def __init__(self, value: Any = "float", *, min_items: int = 0, reserved: Sequence[str] = (),
-                 what: str = "name", **bounds: Any) -> None:
+    def __init__(self, value: Any = "float", *, min_items: int = 0, max_items: int | None = None,
+                 reserved: Sequence[str] = (), what: str = "name", **bounds: Any) -> None:
         if isinstance(value, Kind):
             self.value = value
         else:
             self.value = Field("value", value, **bounds).validator
         self.min_items = min_items
+        self.max_items = max_items
         self.reserved = tuple(reserved)
         self.what = what
 
@@ -397,6 +400,8 @@ class MappingOf(Kind):
                                                      f"(reserved: {', '.join(self.reserved)})")
                 continue
             out[key] = self.value.convert(sub, p, ctx)
+        if self.max_items is not None and len(node.items) > self.max_items:
+            ctx.error(node, path, f"must have at most {self.max_items} entries (got {len(node.items)})")
         if len(node.items) < self.min_items:
             ctx.error(node, path, f"must have at least {self.min_items} entr{'y' if self.min_items == 1 else 'ies'}"
                                   f" (got {len(node.items)})")

@@ -29,7 +29,13 @@ from vdcgraph.description.schema import (
     join_path,
     param,
 )
-from vdcgraph.description.limits import MAX_ELEMENTS, MAX_FILTER_ORDER, MAX_SERIES_ORDER, MAX_SUBSTEPS
+from vdcgraph.description.limits import (
+    MAX_DISTURBANCES,
+    MAX_ELEMENTS,
+    MAX_FILTER_ORDER,
+    MAX_SERIES_ORDER,
+    MAX_SUBSTEPS,
+)
 from vdcgraph.description.yaml_source import YMap, YNode
 
 __all__ = [
@@ -641,7 +647,7 @@ class Disturbance:
     moment: Signal = param(SIGNAL, default=ConstantSignal(), unit="N m", doc="moment m(t)")
 
 
-DISTURBANCES = MappingOf(Spec.from_dataclass(Disturbance), what="disturbance name")
+DISTURBANCES = MappingOf(Spec.from_dataclass(Disturbance), what="disturbance name", max_items=MAX_DISTURBANCES)
 
 SECTION_SPECS: dict[str, Any] = {
     "task": Spec.from_dataclass(TaskConfig),
