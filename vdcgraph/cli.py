@@ -348,15 +348,8 @@ def check_duration_flag(value: float, flag: str = "--duration") -> float:
 
 
 def apply_overrides(model: Any, changes: dict[str, dict[str, Any]], flags: list[str]) -> Any:
-    """``model.with_overrides(**changes)``, its errors prefixed by the command-line flags that made them."""
-    if not changes:
-        return model
-    try:
-        return model.with_overrides(**changes)
-    except ConfigError as exc:
-        lines = str(exc).splitlines()
-        given = ", ".join(flags)
-        raise ConfigError("\n".join(f"{given}: {ln.removeprefix('<override>: ')}" for ln in lines)) from None
+    """``model.with_overrides(**changes)``, its errors located at the command-line flags that made them."""
+    return model.with_overrides(origin=", ".join(flags), **changes) if changes else model
 
 
 def _flags(args: argparse.Namespace, **names: str) -> list[str]:

@@ -803,7 +803,6 @@ def audit_run_dir(run_dir: str | Path, *, mesh_study: bool = True) -> AuditRepor
     a finite number of seconds > 0 within the robot's limits, ``timeseries.csv`` a header and rows of
     numbers. Any problem is one ConfigError line naming the file, raised before the re-run starts.
     """
-    from vdcgraph.cli import apply_overrides
     from vdcgraph.description import load_robot_text
     from vdcgraph.description.loader import decode_source, read_bytes_limited, source_hash
 
@@ -828,8 +827,8 @@ def audit_run_dir(run_dir: str | Path, *, mesh_study: bool = True) -> AuditRepor
             np.isfinite(duration) and duration > 0):
         raise ConfigError(f"{files['summary.json']}: duration must be a finite number of seconds > 0 "
                           f"(got {_short(duration)})")
-    model = apply_overrides(model, {"simulation": {"duration": float(duration)}},
-                            [f"{files['summary.json']}: duration {duration:g}"])
+    model = model.with_overrides(origin=f"{files['summary.json']}: duration {duration:g}",
+                                 simulation={"duration": float(duration)})
     header, data = _read_csv(files["timeseries.csv"], model)
     result, flows = record(model, float(duration))
     _compare_csv(files["timeseries.csv"], header, data, result)

@@ -185,19 +185,20 @@ class Model:
 
     # ---------------------------------------------------------------------------------- changes
 
-    def with_overrides(self, **sections: Any) -> Model:
-        """A copy with some sections changed and re-validated.
+    def with_overrides(self, *, origin: str = "<override>", **sections: Any) -> Model:
+        """A copy with some sections changed and re-validated (values, cross-section rules and limits).
 
         Each keyword is a section name (``task``, ``controller``, ``plant``, ``sensors``, ``simulation``)
         and either a mapping merged into the current values (``plant={"zeta": 0.01}``; a mapping with a
-        different ``type`` replaces the old value instead) or a complete section dataclass.
+        different ``type`` replaces the old value instead) or a complete section dataclass. ``origin``
+        says where the changes come from in error messages (``"--duration 1e+09"``).
 
         Raises
         ------
         ConfigError
-            For an unknown section or any invalid value (located at ``<override>``).
+            For an unknown section or any invalid value (located at ``origin``).
         """
-        ctx = Context("<override>")
+        ctx = Context(origin)
         new: dict[str, Any] = {}
         for key, change in sections.items():
             if key not in SECTION_SPECS:
@@ -209,7 +210,7 @@ class Model:
             else:
                 raise TypeError(f"override of {key} must be a mapping or a {key} dataclass, "
                                 f"not {type(change).__name__}")
-            new[key] = SECTION_SPECS[key].convert(from_python(data), key, ctx)
+            new[key] = SECTION_SPECS[key].convert(from_python(data, origin), key, ctx)
         merged = {k: new.get(k, getattr(self, k)) for k in SECTION_SPECS}
         check_sections(merged, {}, ctx)
         check_limits(merged, {}, subsystem_table(self.subsystems), ctx)
