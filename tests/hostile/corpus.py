@@ -436,6 +436,11 @@ def cases() -> list[Case]:
              setup=lambda i, w: os.symlink("/dev/zero", i / "z.yaml"), timeout=10))
     add(Case("limits.dt_1e-300", "limits", ["validate", "{in}/r.yaml"],
              {"r.yaml": minimal(rest="simulation: {dt: 1e-300, duration: 1e-300}")}))
+    chain = "".join(f"  b{i}: {{type: rigid_body, mass: 1, inertia: 1, tips: {{T: 0.1}}}}\n" for i in range(600))
+    links = "".join(f"  - [b{i}.T, b{i + 1}.B]\n" for i in range(599))
+    add(Case("limits.subsystems_600", "limits", ["validate", "{in}/r.yaml"], {"r.yaml": (
+        "schema_version: 1\nname: c\nsubsystems:\n  base: {type: base, k_fB: 1, k_mB: 1}\n" + chain
+        + "connections:\n  - [base.T, b0.B]\n" + links)}, check=stderr_has("at most 500")))
     add(Case("limits.fifo", "limits", ["validate", "{in}/fifo.yaml"], setup=_mkfifo, timeout=10))
     add(Case("limits.dev_zero", "limits", ["validate", "/dev/zero"], timeout=10))
     add(Case("limits.huge_file", "limits", ["validate", "{in}/big.yaml"],

@@ -17,6 +17,7 @@ from vdcgraph.description.yaml_source import YMap, YNode
 
 __all__ = [
     "MAX_DISTURBANCES",
+    "MAX_SUBSYSTEMS",
     "MAX_ELEMENTS",
     "MAX_FILTER_ORDER",
     "MAX_PLANT_COORDINATES",
@@ -31,6 +32,10 @@ __all__ = [
     "steps",
     "subsystem_table",
 ]
+
+MAX_SUBSYSTEMS = 500
+"""Subsystems of one robot: 25 times chain10's 21. The controller visits every subsystem at every step in
+Python, so a step costs O(subsystems)."""
 
 MAX_SECTIONS = 10_000
 """Controller sections N of a flexible link: 100 times the paper's N = 100. The march costs O(N) per step

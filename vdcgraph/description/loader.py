@@ -15,7 +15,7 @@ from dataclasses import dataclass, field, replace
 from pathlib import Path
 from typing import Any
 
-from vdcgraph.description.limits import check_limits, subsystem_table
+from vdcgraph.description.limits import MAX_SUBSYSTEMS, check_limits, subsystem_table
 from vdcgraph.description.schema import INVALID, Context, Integer, Text, did_you_mean, join_path
 from vdcgraph.description.sections import SECTION_SPECS, OpenLoopControllerConfig, TaskConfig, check_sections
 from vdcgraph.description.yaml_source import YMap, YNode, YScalar, YSeq, parse_yaml
@@ -401,6 +401,11 @@ def _read_subsystems(tree: YMap, desc: RobotDescription, ctx: Context) -> dict[s
     if not node.items:
         ctx.error(node, "subsystems", "must name at least one subsystem")
         desc.connections_ok = False
+    if len(node.items) > MAX_SUBSYSTEMS:
+        ctx.error(node, "subsystems", f"must name at most {MAX_SUBSYSTEMS} subsystems: the controller visits "
+                                      f"each at every step (got {len(node.items)})")
+        desc.connections_ok = False
+        return types
     known = sorted(SUBSYSTEM_TYPES)
     for name, sub in node.items.items():
         path = join_path("subsystems", name)
