@@ -386,18 +386,18 @@ def _simulate(args: argparse.Namespace) -> int:
 
     wants_rerun = rerun_log.enabled(args)
     every = rerun_log.snapshot_every_for_args(args, model.simulation.dt) if wants_rerun else None
-    try:
-        # From here a first SIGINT/SIGTERM only asks the run to stop at its next step (before the first
-        # one if the plant is still being built); what was computed is saved below.
-        with interrupts.polling():
+    # From here until the files are saved, a first SIGINT/SIGTERM only asks the run to stop at its next
+    # step (before the first one if the plant is still being built); what was computed is saved whole.
+    with interrupts.polling():
+        try:
             result = simulate(model, progress=progress, snapshot_every=every)
-    finally:
-        if progress is not None:
-            progress.close()
-    result.save(out)
+        finally:
+            if progress is not None:
+                progress.close()
+        result.save(out)
     s = result.summary
     signum = interrupts.requested()
-    if s.get("interrupted") and signum is not None:
+    if signum is not None:  # (a signal while saving a complete run: it is saved whole, not marked)
         import signal
 
         print(f"interrupted by {signal.Signals(signum).name} at t = {s['steps'] * s['dt']:.4g} s; "

@@ -77,6 +77,7 @@ class Case:
     out: str | None = None
     timeout: float = 60.0
     signal_after: tuple[str, int] | None = None  # (path under the work dir awaited, signal to send then)
+    delay: float = 1.5  # seconds between the awaited path appearing and the signal (the run is stepping)
     check: Callable[[Outcome], str | None] | None = None
     slow: bool = False
     parallel: int = 1  # run this many copies at once (races on one --out)
@@ -113,7 +114,8 @@ def _group_alive(pgid: int) -> bool:
     return True
 
 
-def _wait_for(proc: subprocess.Popen, work: Path, stdout: Path, awaited: str, deadline: float) -> bool:
+def _wait_for(proc: subprocess.Popen, work: Path, stdout: Path, awaited: str, deadline: float,
+              delay: float) -> bool:
     """Wait until ``awaited`` exists under ``work`` (the run has started) and a little more (it is
     stepping), or, for ``"stdout:TEXT"``, until TEXT is printed."""
     while time.monotonic() < deadline and proc.poll() is None:
@@ -121,7 +123,7 @@ def _wait_for(proc: subprocess.Popen, work: Path, stdout: Path, awaited: str, de
             if awaited[7:] in stdout.read_text(errors="replace"):
                 return True
         elif (work / awaited).exists():
-            time.sleep(1.0)
+            time.sleep(delay)
             return True
         time.sleep(0.05)
     return False
@@ -162,7 +164,7 @@ def run_case(case: Case, scratch: Path | None = None) -> Outcome:
     deadline = t0 + case.timeout
     if case.signal_after is not None:
         awaited, signum = case.signal_after
-        if _wait_for(procs[0], work, logs[0][0], awaited, deadline):
+        if _wait_for(procs[0], work, logs[0][0], awaited, deadline, case.delay):
             procs[0].send_signal(signum)
     timed_out = False
     rcs = []
@@ -595,7 +597,7 @@ def cases() -> list[Case]:
                  expect=(0, 3), out="runs", check=no_text("Warning", "overflow encountered")))
     add(Case("out.sigint_audit", "out", ["audit", "{in}/r.yaml", "--quiet", "--out", "o"],
              {"r.yaml": robot("system1_robust", duration=60.0)}, expect=(130,), out="o",
-             signal_after=("o", signal.SIGINT), slow=True, timeout=120,
+             signal_after=("o", signal.SIGINT), delay=3.0, slow=True, timeout=120,
              check=lambda o: None if (o.work / "o" / "audit.json").is_file() else "no audit.json kept"))
     return c
 

@@ -923,12 +923,14 @@ def run_cli(args: argparse.Namespace) -> int:
     target = Path(args.target)
     mesh = not getattr(args, "no_mesh_study", False)
     # The output folder is checked (and created) before the run, so that an unusable one costs nothing.
+    from vdcgraph import interrupts
+
     flag = "--out" if args.out else "the default output folder"
     if target.is_dir():
         if args.duration is not None:
             raise ConfigError("--duration applies to a robot FILE, not to a saved run (it has its own)")
         out = prepare_out_dir(Path(args.out) if args.out else target / "audit", flag)
-        report = audit_run_dir(target, mesh_study=mesh)
+        run = lambda: audit_run_dir(target, mesh_study=mesh)  # noqa: E731
     else:
         from vdcgraph.description import load_robot
 
@@ -938,13 +940,20 @@ def run_cli(args: argparse.Namespace) -> int:
         if args.duration is not None:  # the step and memory bounds, with the flag's name
             apply_overrides(model, {"simulation": {"duration": args.duration}}, [f"--duration {args.duration:g}"])
         out = prepare_out_dir(Path(args.out) if args.out else Path("runs") / model.name / "audit", flag)
-        report = audit(model, args.duration, mesh_study=mesh)
-    from vdcgraph import interrupts
-
+        run = lambda: audit(model, args.duration, mesh_study=mesh)  # noqa: E731
+    # As in simulate: a first SIGINT/SIGTERM stops the run at its next step and the audit covers what was
+    # computed; stopped before 5 samples, there is nothing to audit and the signal's exit status is given.
+    with interrupts.polling():
+        try:
+            report = run()
+        except ConfigError:
+            if interrupts.requested() is not None:
+                raise interrupts.Interrupted(interrupts.requested()) from None  # type: ignore[arg-type]
+            raise
+        if interrupts.requested() is not None:  # the run stopped early: keep the audit of what was computed
+            report.meta["interrupted"] = True
+        report.write(out)  # a signal while writing lets it finish
     signum = interrupts.requested()
-    if signum is not None:  # the run stopped early: keep the audit of what was computed
-        report.meta["interrupted"] = True
-    report.write(out)
     if signum is not None:
         print(f"interrupted: the audit covers the samples before the signal -> {out}/", file=sys.stderr)
         return 128 + signum
