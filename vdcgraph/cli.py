@@ -369,11 +369,10 @@ def _flags(args: argparse.Namespace, **names: str) -> list[str]:
 def _simulate(args: argparse.Namespace) -> int:
     from pathlib import Path
 
-    from vdcgraph.description import load_robot
-    from vdcgraph.simulation import simulate
-
     from vdcgraph import interrupts
+    from vdcgraph.description import load_robot
     from vdcgraph.files import prepare_out_dir
+    from vdcgraph.simulation import simulate
 
     model = load_robot(args.robot)
     model = apply_overrides(model, _overrides(args),

@@ -14,7 +14,7 @@ from pathlib import Path
 import pytest
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
-import corpus  # noqa: E402
+import corpus
 
 SLOW = os.environ.get("VDCGRAPH_SLOW") == "1"
 CASES = corpus.cases()
@@ -32,7 +32,7 @@ def test_every_kind_has_a_case() -> None:
     kinds = {c.kind for c in CASES}
     assert kinds == {"names", "limits", "flags", "numbers", "out", "run_dir", "accepts"}
     assert all(sum(c.kind == k and c.id in corpus.QUICK for c in CASES) >= 1 for k in kinds)
-    assert corpus.QUICK <= {c.id for c in CASES}
+    assert {c.id for c in CASES} >= corpus.QUICK
 
 
 def test_the_harness_sees_a_bad_case(tmp_path: Path) -> None:

@@ -8,7 +8,7 @@ import pytest
 
 import vdcgraph
 from vdcgraph.description import load_robot_text
-from vdcgraph.plant import assemble, build_plant, natural_frequencies
+from vdcgraph.plant import build_plant, natural_frequencies
 
 RHO, EI = 0.95, 500.0
 PINNED_FREE = np.array([3.926602, 7.068583, 10.210176])

@@ -32,7 +32,6 @@ energy into the nu's is not positive beyond the tolerance).
 from __future__ import annotations
 
 import argparse
-import hashlib
 import json
 from dataclasses import asdict, dataclass, field
 from pathlib import Path
@@ -171,8 +170,14 @@ def _prepare(model: Any, controller: Any, plant: Any) -> tuple[Any, Any]:
 
 def _check_audit_size(model: Any, T: float) -> None:
     """Refuse, before it starts, an audit whose records would exceed the memory bound of a run."""
-    from vdcgraph.description.limits import (MAX_RUN_BYTES, MAX_STEPS, plant_coordinates, run_bytes, steps,
-                                             subsystem_table)
+    from vdcgraph.description.limits import (
+        MAX_RUN_BYTES,
+        MAX_STEPS,
+        plant_coordinates,
+        run_bytes,
+        steps,
+        subsystem_table,
+    )
 
     n = steps(T, float(model.simulation.dt)) if np.isfinite(T) and T > 0 else np.inf
     table = subsystem_table(model.subsystems)

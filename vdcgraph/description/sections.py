@@ -14,6 +14,13 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any, Literal, Union
 
+from vdcgraph.description.limits import (
+    MAX_DISTURBANCES,
+    MAX_ELEMENTS,
+    MAX_FILTER_ORDER,
+    MAX_SERIES_ORDER,
+    MAX_SUBSTEPS,
+)
 from vdcgraph.description.schema import (
     INVALID,
     MAX_MAGNITUDE,
@@ -28,13 +35,6 @@ from vdcgraph.description.schema import (
     fmt,
     join_path,
     param,
-)
-from vdcgraph.description.limits import (
-    MAX_DISTURBANCES,
-    MAX_ELEMENTS,
-    MAX_FILTER_ORDER,
-    MAX_SERIES_ORDER,
-    MAX_SUBSTEPS,
 )
 from vdcgraph.description.yaml_source import YMap, YNode
 

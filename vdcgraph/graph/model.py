@@ -17,8 +17,8 @@ from typing import Any
 import networkx as nx
 import numpy as np
 
-from vdcgraph.description.loader import RobotDescription, resolve_task
 from vdcgraph.description.limits import check_limits, subsystem_table
+from vdcgraph.description.loader import RobotDescription, resolve_task
 from vdcgraph.description.schema import INVALID, Context
 from vdcgraph.description.sections import (
     SECTION_SPECS,
