@@ -525,6 +525,9 @@ def cases() -> list[Case]:
              check=saved_run("o"), slow=True, timeout=90))
     add(Case("out.two_runs_one_out", "out", [*sim, "--out", "o"], {"r.yaml": minimal()}, expect=(0,),
              out="o", parallel=2, check=saved_run("o")))
+    add(Case("out.four_runs_one_out", "out", [*sim, "--out", "o"],
+             {"r.yaml": minimal(rest="simulation: {dt: 1e-3, duration: 20}")}, expect=(0,), out="o", parallel=4,
+             check=saved_run("o"), timeout=120))
 
     # -- audit RUN_DIR -----------------------------------------------------------------------------
     good = robot("system1_robust").encode()
@@ -590,6 +593,9 @@ def cases() -> list[Case]:
              timeout=90))
     add(Case("accepts.stability_diverging", "accepts", ["stability", "{in}/r.yaml"], {"r.yaml": diverging},
              expect=(1,), check=no_text("Warning"), timeout=60))
+    add(Case("accepts.noisy_diverges_quietly", "accepts", sim,
+             {"r.yaml": diverging.replace("plant: {", "sensors: {noise: {yl: 1e-3}}\nplant: {")}, expect=(3,),
+             out="runs", check=no_text("Warning", "overflow encountered")))
     for cid, rest in (("quantization_tiny", "sensors: {quantization: 1e-300}"),
                       ("noise_huge", "sensors: {noise: {yl: 1e12}}")):
         add(Case(f"accepts.{cid}", "accepts", sim, {"r.yaml": minimal(rest=rest + "\nsimulation: {duration: 0.05}")},
@@ -607,7 +613,7 @@ QUICK = frozenset({
     "limits.sections_1e9", "limits.elements_10000", "limits.dt_1e-9", "limits.series_order_1e6",
     "limits.flexible_modes_over_mesh", "flags.simulate.duration_1e9", "flags.stability.zeta_1e308",
     "flags.audit.duration_inf", "flags.simulate.plant_modes_neg", "numbers.rho", "numbers.EI_scale",
-    "numbers.tip_offset", "numbers.bounds_low", "out.is_file", "out.dev_null", "out.two_runs_one_out",
+    "numbers.tip_offset", "numbers.bounds_low", "out.is_file", "out.dev_null", "out.four_runs_one_out",
     "out.sigterm", "run_dir.nan_in_csv", "run_dir.summary_list", "run_dir.summary_dur_1e9",
     "run_dir.summary_not_utf8", "accepts.massless_hinge", "accepts.ee_on_base", "accepts.csv_not_numbers",
     "accepts.csv_etc_passwd", "accepts.unknown_tag", "accepts.diverges_quietly",
