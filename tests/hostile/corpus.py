@@ -478,6 +478,9 @@ def cases() -> list[Case]:
                       ("duration_nan", ["--duration", "nan"])):
         add(Case(f"flags.audit.{cid}", "flags", ["audit", "{in}/r.yaml", "--quiet", *args],
                  {"r.yaml": robot("system1_robust")}, check=stderr_has("--duration"), out="runs", timeout=30))
+    add(Case("limits.stability_states", "limits", ["stability", "{in}/r.yaml"],
+             {"r.yaml": robot("welded_pair", {"elements: 10 ": "elements: 499 "})}, timeout=90,
+             check=stderr_has("at most 3000")))
     add(Case("flags.modes.count_1e9", "flags", ["modes", "{in}/r.yaml", "--count", "1000000000"],
              {"r.yaml": minimal()}, expect=(0,)))
 

@@ -23,6 +23,9 @@ import numpy as np
 import scipy.linalg
 from numpy.typing import NDArray
 
+from vdcgraph.description.limits import MAX_CLOSED_LOOP_STATES
+from vdcgraph.errors import ConfigError
+
 __all__ = ["Eigenvalue", "StabilityReport", "closed_loop_matrix", "stability"]
 
 # |lambda| within this of 1 is "marginal" rather than stable or unstable.
@@ -202,6 +205,11 @@ def stability(model: Any, *, top: int = 8, n_flexible: int = 3, plant: Any = Non
     t0 = time.perf_counter()
     P = plant if plant is not None else plant_mod.build_plant(model)
     C = controller if controller is not None else control.build(model)
+    n = P.n_state + C.n_state
+    if n > MAX_CLOSED_LOOP_STATES:
+        raise ConfigError(f"{model.source_path or model.name}: the closed loop has {n} states ({P.n_state} plant, "
+                          f"{C.n_state} controller); stability solves a dense eigenproblem of that size, at most "
+                          f"{MAX_CLOSED_LOOP_STATES} (fewer sections, elements or plant.flexible_modes)")
     dt = P.dt
     A, labels = closed_loop_matrix(P, C)
     lam, vl, vr = scipy.linalg.eig(A, left=True, right=True)

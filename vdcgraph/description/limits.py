@@ -16,6 +16,7 @@ from vdcgraph.description.schema import INVALID, Context, fmt
 from vdcgraph.description.yaml_source import YMap, YNode
 
 __all__ = [
+    "MAX_CLOSED_LOOP_STATES",
     "MAX_DISTURBANCES",
     "MAX_SUBSYSTEMS",
     "MAX_ELEMENTS",
@@ -37,9 +38,9 @@ MAX_SUBSYSTEMS = 500
 """Subsystems of one robot: 25 times chain10's 21. The controller visits every subsystem at every step in
 Python, so a step costs O(subsystems)."""
 
-MAX_SECTIONS = 10_000
-"""Controller sections N of a flexible link: 100 times the paper's N = 100. The march costs O(N) per step
-and the audit keeps O(N) numbers per step."""
+MAX_SECTIONS = 1_000
+"""Controller sections N of a flexible link: 10 times the paper's N = 100. The march's set-up and steps grow
+faster than N^2 (N = 100: 30 us a step; N = 1000: 4 s to build, 8 ms a step; N = 5000: 100 s to build)."""
 
 MAX_ELEMENTS = 500
 """Plant beam elements per flexible link: 25 times the 20 that converge the first modes to 1e-5. The plant
@@ -66,6 +67,11 @@ it; 100 is one at every port of a 50-link chain."""
 MAX_SUBSTEPS = 100
 """Implicit-midpoint substeps per control period of the large-motion plant: each is a nonlinear solve, so a
 period costs O(substeps); 4 is the default."""
+
+MAX_CLOSED_LOOP_STATES = 3_000
+"""States of the closed loop (plant + controller) that ``stability`` analyses: it forms the dense one-sample
+map and its eigenvectors, O(n^2) memory and O(n^3) time; 3000 states take about 0.5 GB and half a minute
+(chain10 has 1004, a marching link about 2 per section)."""
 
 MAX_STEPS = 2_000_000
 """Samples of one run, duration / dt + 1: 2000 s at the paper's 1 ms, 33 minutes of simulated time."""
