@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import os
 import signal
+import sys
 from pathlib import Path
 
 import pytest
@@ -16,6 +17,7 @@ from vdcgraph.errors import ConfigError
 from vdcgraph.files import atomic_open, prepare_out_dir, write_atomic
 
 ROBOTS = Path(__file__).resolve().parents[2] / "robots"
+sys.path.insert(0, str(Path(__file__).resolve().parent))  # the corpus's robot texts
 
 
 @pytest.mark.parametrize("name", sorted(p.stem for p in ROBOTS.glob("*.yaml")))
@@ -82,3 +84,55 @@ def test_first_signal_while_polling_only_sets_the_flag():
             os.kill(os.getpid(), signal.SIGINT)
         assert info.value.exit_code == 130
     assert interrupts.requested() is None
+
+
+def _load_error(text: str) -> str:
+    with pytest.raises(ConfigError) as info:
+        load_robot_text(text, "x.yaml")
+    return str(info.value)
+
+
+def test_yaml_refusals_are_located_and_quick():
+    import time
+
+    import corpus
+
+    t0 = time.perf_counter()
+    assert "refused as an alias bomb" in _load_error(corpus.BILLION_LAUGHS)
+    assert time.perf_counter() - t0 < 10
+    assert _load_error(corpus.minimal(rho="!weird 0.95")).startswith("x.yaml:5:")
+    assert "nested more than 64 deep" in _load_error("a: " + "[" * 100 + "]" * 100 + "\n")
+    assert "an integer of 5000 digits" in _load_error(corpus.minimal(sections="9" * 5000))
+    msg = _load_error(corpus.minimal(sections="9" * 5000))
+    assert max(map(len, msg.splitlines())) < 300  # the value is shortened, not quoted whole
+
+
+@pytest.mark.parametrize("name", ["../../x", "..", "/tmp/x", "a\\0b", "n" * 65, "a b", "-rf", ".hidden"])
+def test_unsafe_names_are_refused(name):
+    text = corpus_minimal(f'"{name}"')
+    msg = _load_error(text)
+    assert msg.startswith("x.yaml:2:7: name must be a plain name") and "runs/<name>" in msg
+
+
+def corpus_minimal(name: str) -> str:
+    import corpus
+
+    return corpus.minimal(name=name)
+
+
+def test_csv_signal_outside_the_folder_needs_the_opt_in(tmp_path):
+    import corpus
+
+    robot_dir = tmp_path / "robot"
+    robot_dir.mkdir()
+    (tmp_path / "secret.csv").write_text("t,f\n0,TOPSECRET\n")
+    text = corpus._open_loop_csv("", file=str(tmp_path / "secret.csv"))
+    (robot_dir / "r.yaml").write_text(text)
+    with pytest.raises(ConfigError, match="outside the robot file's folder") as info:
+        load_robot(robot_dir / "r.yaml")
+    assert "TOPSECRET" not in str(info.value)
+    (robot_dir / "r.yaml").write_text(corpus._open_loop_csv("", file=str(tmp_path / "secret.csv"),
+                                                            extra=", allow_outside: true"))
+    with pytest.raises(ConfigError, match=r"line 2, column 'f': must be a finite number") as info:
+        load_robot(robot_dir / "r.yaml")
+    assert "TOPSECRET" not in str(info.value)  # a foreign file's contents are never quoted
