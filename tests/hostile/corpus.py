@@ -540,11 +540,13 @@ def cases() -> list[Case]:
                          ("dur_neg", {"duration": -1}), ("dur_nan", {"duration": float("nan")}),
                          ("dur_inf", {"duration": float("inf")}), ("dur_1e9", {"duration": 1e9}),
                          ("dur_text", {"duration": "10"}), ("dur_bool", {"duration": True}),
-                         ("sha_list", {"robot_sha256": [1]})):
+                         ("sha_list", {"robot_sha256": [1]}), ("dur_400_digits", {"duration": 10**400})):
         setup = (_run_dir_setup(good, summary_raw=b"null") if summary is None
                  else _run_dir_setup(good, summary))
         add(Case(f"run_dir.summary_{cid}", "run_dir", ["audit", "{in}/run", "--quiet"], setup=setup,
                  out="in/run", timeout=30))
+    add(Case("run_dir.summary_5000_digits", "run_dir", ["audit", "{in}/run", "--quiet"],
+             setup=_run_dir_setup(good, summary_raw=b'{"duration": ' + b"9" * 5000 + b"}"), out="in/run"))
     add(Case("run_dir.summary_deep", "run_dir", ["audit", "{in}/run", "--quiet"],
              setup=_run_dir_setup(good, summary_raw=b"[" * 100000 + b"]" * 100000), out="in/run"))
     add(Case("run_dir.not_a_run", "run_dir", ["audit", "{in}", "--quiet"], out="in"))

@@ -33,6 +33,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import math
 from dataclasses import asdict, dataclass, field
 from pathlib import Path
 from typing import Any
@@ -828,10 +829,15 @@ def audit_run_dir(run_dir: str | Path, *, mesh_study: bool = True) -> AuditRepor
                           f"was made from (summary.json says {sha[:12]})")
     model = load_robot_text(text, str(files["robot.yaml"]))
     duration = summary.get("duration")
-    if isinstance(duration, bool) or not isinstance(duration, (int, float)) or not (
-            np.isfinite(duration) and duration > 0):
+    try:  # a JSON integer of 400 digits does not fit a float
+        seconds = float(duration) if isinstance(duration, (int, float)) and not isinstance(duration, bool) \
+            else math.nan
+    except OverflowError:
+        seconds = math.inf
+    if not (math.isfinite(seconds) and seconds > 0):
         raise ConfigError(f"{files['summary.json']}: duration must be a finite number of seconds > 0 "
                           f"(got {_short(duration)})")
+    duration = seconds
     model = model.with_overrides(origin=f"{files['summary.json']}: duration {duration:g}",
                                  simulation={"duration": float(duration)})
     header, data = _read_csv(files["timeseries.csv"], model)
@@ -843,7 +849,7 @@ def audit_run_dir(run_dir: str | Path, *, mesh_study: bool = True) -> AuditRepor
 
 
 def _short(value: Any) -> str:
-    text = json.dumps(value) if not isinstance(value, float) else repr(value)
+    text = repr(value) if isinstance(value, (int, float)) else json.dumps(value)
     return text if len(text) <= 40 else text[:40] + "..."
 
 
@@ -858,6 +864,8 @@ def _read_summary(path: Path) -> dict[str, Any]:
             from None
     except json.JSONDecodeError as exc:
         raise ConfigError(f"{path}: is not JSON ({exc.msg} at line {exc.lineno} column {exc.colno})") from None
+    except ValueError:  # an integer beyond Python's 4300-digit limit
+        raise ConfigError(f"{path}: is not a summary (a number of thousands of digits)") from None
     except RecursionError:
         raise ConfigError(f"{path}: is not a summary (nested too deeply)") from None
     if not isinstance(value, dict):
@@ -868,7 +876,6 @@ def _read_summary(path: Path) -> dict[str, Any]:
 
 def _read_csv(path: Path, model: Any) -> tuple[list[str], np.ndarray]:
     """The header and the rows of a saved timeseries.csv, refused in one line if it is not one."""
-    import math
     import os
     import stat
 
