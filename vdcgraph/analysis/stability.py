@@ -276,10 +276,12 @@ def _flexible_modes(P: Any, lam: NDArray[np.complex128], G: NDArray[np.float64],
         if name is None:
             continue
         j = int(np.argmax(G[names.index(name)]))
-        log = np.log(lam[j])
+        # as for the least-stable list: a deadbeat eigenvalue (0) as the smallest double's logarithm
+        log = np.log(lam[j]) if lam[j] != 0 else complex(-745.0, 0.0)
         out.append({
             "mode": i, "open_loop_hz": float(P.omega[i] / (2 * math.pi)), "plant_zeta": float(P.zeta[i]),
             "closed_loop_hz": float(abs(log.imag) / (2 * math.pi * dt)),
-            "closed_loop_zeta": float(-log.real / abs(log)), "growth_rate": float(log.real / dt),
+            "closed_loop_zeta": float(-log.real / abs(log)) if abs(log) > 0 else 0.0,
+            "growth_rate": float(log.real / dt),
         })
     return out
