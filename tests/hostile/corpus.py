@@ -500,6 +500,17 @@ def cases() -> list[Case]:
                     ("high", {"rho": "1e12", "EI": "1e12", "length": "1e4"})):
         add(Case(f"numbers.bounds_{cid}", "numbers", sim, {"r.yaml": minimal(**kw)}, out="runs", timeout=30,
                  expect=(0, 3)))
+    overflowing = minimal(rho="1e-6", length="1e4", sections="1000", rest=(
+        "controller: {type: vdc, propagation: marching}\nsimulation: {dt: 1e-3, duration: 0.05}")).replace(
+        "k_fB: 1.0, k_mB: 2.45", "k_fB: 1e12, k_mB: 0")
+    add(Case("numbers.march_overflow.simulate", "numbers", sim, {"r.yaml": overflowing}, out="runs",
+             check=no_text("Warning"), timeout=90))
+    add(Case("numbers.march_overflow.stability", "numbers", ["stability", "{in}/r.yaml"], {"r.yaml": overflowing},
+             check=no_text("Warning"), timeout=90))
+    for cid, traj in (("sine_above_nyquist", "{type: sine, amplitude: 0.1, frequency: 600}"),
+                      ("move_shorter_than_dt", "{type: rest_to_rest, distance: 0.1, duration: 1e-6}")):
+        add(Case(f"numbers.{cid}", "numbers", ["validate", "{in}/r.yaml"],
+                 {"r.yaml": minimal(rest=f"task: {{trajectory: {traj}}}")}))
     add(Case("numbers.tip_offset", "numbers", sim,
              {"r.yaml": robot("spacecraft", {"tips: {L: -0.5": "tips: {L: -1e308"})}, out="runs",
              timeout=30, expect=(2,)))

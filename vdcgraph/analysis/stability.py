@@ -211,7 +211,12 @@ def stability(model: Any, *, top: int = 8, n_flexible: int = 3, plant: Any = Non
                           f"{C.n_state} controller); stability solves a dense eigenproblem of that size, at most "
                           f"{MAX_CLOSED_LOOP_STATES} (fewer sections, elements or plant.flexible_modes)")
     dt = P.dt
-    A, labels = closed_loop_matrix(P, C)
+    with np.errstate(over="ignore", invalid="ignore", divide="ignore"):
+        A, labels = closed_loop_matrix(P, C)
+    if not np.isfinite(A).all():
+        raise ConfigError(f"{model.source_path or model.name}: one sample of the closed loop from a unit state "
+                          "overflows doubles: parameters this extreme diverge at once and cannot be analysed "
+                          "(simulate shows the divergence)")
     lam, vl, vr = scipy.linalg.eig(A, left=True, right=True)
     part = np.abs(vl.conj() * vr)
     part /= np.maximum(part.sum(axis=0, keepdims=True), 1e-300)

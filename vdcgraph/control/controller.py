@@ -11,6 +11,7 @@ from typing import Any
 
 from vdcgraph.control.linear import LinearController, compile_linear
 from vdcgraph.control.solver import LOG_NAMES, GraphVDC, build_graph_solver
+from vdcgraph.errors import ConfigError
 
 __all__ = ["LOG_NAMES", "build_controller"]
 
@@ -31,4 +32,8 @@ def build_controller(model: Any, dT: float | None = None, *, compiled: bool = Tr
     solver = build_graph_solver(model, dT)
     if not compiled:
         return solver
-    return compile_linear(solver, n_meas=solver.n_meas, n_u=len(solver.input_names), n_log=len(solver.log_names))
+    try:
+        return compile_linear(solver, n_meas=solver.n_meas, n_u=len(solver.input_names),
+                              n_log=len(solver.log_names))
+    except ConfigError as exc:  # say which robot
+        raise ConfigError(f"{model.source_path or model.name}: {exc.message}") from None

@@ -75,15 +75,22 @@ def compile_linear(ctrl: Any, n_meas: int, n_u: int, n_log: int) -> LinearContro
     ns, nr = ctrl.n_state, ctrl.n_ref
     n_in = ns + n_meas + nr
     M = np.zeros((ns + n_u + n_log, n_in))
-    for i in range(n_in):
-        z = np.zeros(n_in)
-        z[i] = 1.0
-        s = z[:ns].copy()
-        u = np.zeros(n_u)
-        log = np.zeros(n_log)
-        ctrl.step(s, z[ns : ns + n_meas], z[ns + n_meas :], u, log)
-        M[:ns, i] = s
-        M[ns : ns + n_u, i] = u
-        M[ns + n_u :, i] = log
+    # A probe that overflows is reported below as one error, not as a warning per operation.
+    with np.errstate(over="ignore", invalid="ignore", divide="ignore"):
+        for i in range(n_in):
+            z = np.zeros(n_in)
+            z[i] = 1.0
+            s = z[:ns].copy()
+            u = np.zeros(n_u)
+            log = np.zeros(n_log)
+            ctrl.step(s, z[ns : ns + n_meas], z[ns + n_meas :], u, log)
+            M[:ns, i] = s
+            M[ns : ns + n_u, i] = u
+            M[ns + n_u :, i] = log
+    if not np.isfinite(M).all():
+        from vdcgraph.errors import ConfigError
+
+        raise ConfigError("the controller overflows doubles for a unit input: its parameters (gains, "
+                          "rho, EI, length / sections) are too extreme for the march or the series")
     return LinearController(M=M, n_state=ns, n_meas=n_meas, n_ref=nr, n_u=n_u, n_log=n_log, source=ctrl,
                             _z=np.zeros(n_in), _out=np.zeros(M.shape[0]))

@@ -665,10 +665,39 @@ SECTION_CLASSES: dict[str, Any] = {
 }
 
 
+def _node_at(node: YNode | None, key: str) -> YNode | None:
+    where = node
+    for part in key.split("."):
+        where = where.items.get(part, where) if isinstance(where, YMap) else where
+    return where
+
+
+def _check_trajectories(task: Any, sim: SimulationConfig, node: YNode | None, ctx: Context) -> None:
+    """A desired motion the sampled loop can follow: a sine below Nyquist, a move of at least one period.
+
+    Beyond these the required accelerations (amplitude x (2 pi f)^2, distance / duration^2) are not a
+    motion but an impulse of the sampling, which overflows the field the controller propagates.
+    """
+    nyquist = 0.5 / sim.dt
+    trajectories = [("trajectory", task.trajectory)] + [(f"joints.{k}", v) for k, v in task.joints.items()]
+    for key, traj in trajectories:
+        if isinstance(traj, SineTrajectory) and not traj.frequency < nyquist:
+            ctx.error(_node_at(node, f"{key}.frequency"), f"task.{key}.frequency",
+                      f"must be below the Nyquist frequency 1/(2 dt) = {fmt(nyquist)} Hz (got {fmt(traj.frequency)})")
+        if isinstance(traj, RestToRest) and traj.duration < sim.dt:
+            ctx.error(_node_at(node, f"{key}.duration"), f"task.{key}.duration",
+                      f"must be at least one period dt = {fmt(sim.dt)} s: a shorter move is a step, and "
+                      f"{STEP_REFUSAL.split(';')[0]} (got {fmt(traj.duration)})")
+
+
 def check_sections(sections: dict[str, Any], nodes: dict[str, YNode | None], ctx: Context) -> None:
-    """Rules across sections: every filter cutoff below the Nyquist frequency 1 / (2 dt); the large-motion
-    plant with an open-loop driver only."""
+    """Rules across sections: every filter cutoff and sine trajectory below the Nyquist frequency
+    1 / (2 dt), every rest-to-rest move at least one period long; the large-motion plant with an open-loop
+    driver only."""
     sim, ctrl, plant = sections.get("simulation"), sections.get("controller"), sections.get("plant")
+    task = sections.get("task")
+    if sim is not INVALID and sim is not None and isinstance(task, TaskConfig):
+        _check_trajectories(task, sim, nodes.get("task"), ctx)
     if (isinstance(plant, PlantConfig) and plant.model == "large_motion"
             and isinstance(ctrl, VdcControllerConfig)):
         pnode = nodes.get("plant")
@@ -688,9 +717,6 @@ def check_sections(sections: dict[str, Any], nodes: dict[str, YNode | None], ctx
     for key, value in cutoffs:
         if value < nyquist or not math.isfinite(value):
             continue
-        where: YNode | None = node
-        for part in key.split("."):
-            where = where.items.get(part, where) if isinstance(where, YMap) else where
-        ctx.error(where, f"controller.{key}",
+        ctx.error(_node_at(node, key), f"controller.{key}",
                   f"must be below the Nyquist frequency 1/(2 dt) = {fmt(nyquist)} Hz (got {fmt(value)})")
 

@@ -76,6 +76,18 @@ def simulate(
         For a ``duration`` that is not finite and > 0 or makes more than
         :data:`~vdcgraph.description.limits.MAX_STEPS` steps.
     """
+    # Overflow on the way to a divergence is expected and caught by the loop's explicit finiteness test
+    # (or, at the first step, by the initial state's); numpy's warnings would only print noise before the
+    # divergence message.
+    with np.errstate(over="ignore", invalid="ignore", divide="ignore"):
+        return _simulate(model, duration, progress=progress, snapshot_every=snapshot_every, plant=plant,
+                         controller=controller, ideal_sensors=ideal_sensors, observer=observer)
+
+
+def _simulate(model: Any, duration: float | None, *, progress: Callable[[int, int], None] | None,
+              snapshot_every: int | None, plant: Any, controller: Any, ideal_sensors: bool,
+              observer: Callable[[int, np.ndarray, np.ndarray, np.ndarray, np.ndarray], None] | None
+              ) -> SimulationResult:
     dt = float(model.simulation.dt)
     T = float(model.simulation.duration if duration is None else duration)
     if not (math.isfinite(T) and T > 0) or steps(T, dt) > MAX_STEPS:
@@ -111,9 +123,7 @@ def simulate(
     why = ""
     k_end = n
     interrupted = False
-    # Overflow on the way to a divergence is expected and caught below by the explicit finiteness test;
-    # numpy's warnings would only print noise before the divergence message.
-    with interrupts.polling(), np.errstate(over="ignore", invalid="ignore", divide="ignore"):
+    with interrupts.polling():
         for k in range(n):
             if stop() is not None:
                 k_end, interrupted = k, True
