@@ -213,7 +213,6 @@ class Model:
             new[key] = SECTION_SPECS[key].convert(from_python(data, origin), key, ctx)
         merged = {k: new.get(k, getattr(self, k)) for k in SECTION_SPECS}
         check_sections(merged, {}, ctx)
-        check_limits(merged, {}, subsystem_table(self.subsystems), ctx)
         if new.get("task", INVALID) is not INVALID:
             types = {s.name: s.type_info for s in self.subsystems}
             task = new["task"]
@@ -305,9 +304,12 @@ def _section_data(value: Any) -> dict[str, Any]:
 
 
 def _within_limits(changed: Model, ctx: Context) -> Model:
-    """``changed`` if the VDC solver can run it, else every limit it crosses as a located error."""
+    """``changed`` if the VDC solver can run it and it stays within the size limits (steps, plant size,
+    memory: :func:`~vdcgraph.description.limits.check_limits`), else every limit it crosses as a located
+    error."""
     from vdcgraph.graph.limits import vdc_limits
 
+    check_limits({k: getattr(changed, k) for k in SECTION_SPECS}, {}, subsystem_table(changed.subsystems), ctx)
     for limit in vdc_limits(changed):
         ctx.error(None, limit.where, limit.message)
     ctx.raise_if_errors()
