@@ -610,14 +610,18 @@ def _sweep(args: argparse.Namespace) -> int:
         raise ConfigError(f"--workers must be >= 0 (got {args.workers})")
     if args.workers is not None and args.scheduler:
         raise ConfigError("--workers and --scheduler exclude each other (the cluster at ADDRESS has its workers)")
+    from vdcgraph.files import prepare_out_dir
+
     spec = load_sweep(args.file)
-    out = Path(args.out) if args.out else Path("runs") / spec.name
+    # Checked (and created) before the first point, so that an unusable folder costs nothing computed.
+    out = prepare_out_dir(args.out, "--out") if args.out else prepare_out_dir(
+        Path("runs") / spec.name, "the default output folder")
     progress = _SweepProgress(sys.stderr) if sys.stderr.isatty() and not args.quiet else None
     t0 = time.perf_counter()
     try:
         table = sweep(spec, workers=args.workers, scheduler=args.scheduler, out=out, resume=args.resume,
                       progress=progress)
-    except KeyboardInterrupt:
+    except KeyboardInterrupt as exc:
         if progress is not None:
             progress.close()
         from vdcgraph.sweeps import read_results
@@ -625,7 +629,7 @@ def _sweep(args: argparse.Namespace) -> int:
         done = read_results(out).num_rows if (out / "sweep.json").is_file() else 0
         print(f"interrupted: {done} of {spec.n_points} points are in {out}/; run again with --resume "
               "to compute the others", file=sys.stderr)
-        return 130
+        return getattr(exc, "exit_code", 130)  # 143 for SIGTERM (vdcgraph.interrupts)
     except (OSError, TimeoutError) as exc:  # a scheduler that cannot be reached
         raise RuntimeError(f"cannot run on the Dask cluster {args.scheduler or '(local)'}: {exc}") from None
     finally:

@@ -29,6 +29,7 @@ from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
 from vdcgraph.errors import ConfigError
+from vdcgraph.files import atomic_open, write_atomic
 from vdcgraph.sweeps.point import Job, output_columns, run_point, run_points
 from vdcgraph.sweeps.spec import Point, SweepSpec, load_sweep, load_sweep_text
 
@@ -380,22 +381,19 @@ class _Store:
         import pyarrow.parquet as pq
 
         table = to_table(self.sw, self.buffer)
-        tmp = self.parts / f".part-{self.next:06d}.parquet.tmp"
-        pq.write_table(table, tmp)
-        tmp.replace(self.parts / f"part-{self.next:06d}.parquet")
+        with atomic_open(self.parts / f"part-{self.next:06d}.parquet", "wb") as fh:
+            pq.write_table(table, fh)
         self.next += 1
         self.buffer = []
 
     def finish(self, table: Any) -> None:
         import pyarrow.parquet as pq
 
-        tmp = self.out / ".results.parquet.tmp"
-        pq.write_table(table, tmp)
-        tmp.replace(self.out / "results.parquet")
+        with atomic_open(self.out / "results.parquet", "wb") as fh:
+            pq.write_table(table, fh)
 
 
 def _atomic_write(path: Path, data: bytes) -> None:
+    # a unique temporary name (vdcgraph.files): two sweeps on one folder do not collide on it
     path.parent.mkdir(parents=True, exist_ok=True)
-    tmp = path.with_name(f".{path.name}.tmp")
-    tmp.write_bytes(data)
-    tmp.replace(path)
+    write_atomic(path, data)

@@ -21,6 +21,7 @@ import numpy as np
 
 from vdcgraph.analysis.report import STYLE, png_bytes
 from vdcgraph.description.schema import fmt
+from vdcgraph.files import write_atomic
 from vdcgraph.sweeps.spec import Axis, SweepSpec
 from vdcgraph.sweeps.summary import stable_ranges, summary_lines, worst_points
 
@@ -281,7 +282,7 @@ def write_report(table: Any, spec: SweepSpec, out: str | Path) -> Path:
     esc = html.escape
     figs = figures(table, spec)
     for name, _, data in figs:
-        (out / name).write_bytes(data)
+        write_atomic(out / name, data)
     n = table.num_rows
     errors = [r for r in table.to_pylist() if r.get("error")]
     wall = [w for w in table.column("wall_time").to_pylist() if w is not None]
@@ -309,5 +310,5 @@ def write_report(table: Any, spec: SweepSpec, out: str | Path) -> Path:
     page = (f"<!DOCTYPE html><html><head><meta charset='utf-8'><title>sweep {esc(spec.name)}</title>"
             f"<style>{STYLE}</style></head><body>{''.join(parts)}</body></html>")
     path = out / "report.html"
-    path.write_text(page)
+    write_atomic(path, page)
     return path

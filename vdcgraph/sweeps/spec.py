@@ -44,6 +44,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
+from vdcgraph.description.loader import NAME_PATTERN
 from vdcgraph.description.schema import INVALID, Context, Integer, Number, Spec, Text, did_you_mean, fmt
 from vdcgraph.description.yaml_source import YMap, YNode, YScalar, YSeq, from_python, parse_yaml
 from vdcgraph.errors import ConfigError, Location
@@ -271,10 +272,9 @@ def load_sweep(path: str | Path) -> SweepSpec:
         p = bundled
     if p.is_dir():
         raise ConfigError(f"{path}: is a directory, not a sweep file")
-    try:
-        text = p.read_text(encoding="utf-8-sig")
-    except (OSError, UnicodeDecodeError) as exc:
-        raise ConfigError(f"{path}: cannot be read ({exc})") from None
+    from vdcgraph.description.loader import read_source
+
+    text, _ = read_source(p, str(path))  # a regular file under the robot files' size limit, UTF-8
     return load_sweep_text(text, str(path) if Path(path).exists() else str(p), base_dir=p.resolve().parent)
 
 
@@ -305,6 +305,10 @@ def load_sweep_text(text: str | Mapping[str, Any], filename: str = "<sweep>", *,
         if v is not INVALID and v != SCHEMA_VERSION:
             ctx.error(node, "schema_version", f"must be {SCHEMA_VERSION} (got {v})")
     name = Text().convert(tree.get("name"), "name", ctx) if tree.get("name") is not None else ""
+    if name and name is not INVALID and not NAME_PATTERN.match(name):  # it names runs/<name>, as a robot's
+        ctx.error(tree.get("name"), "name", "must be a plain name of at most 64 letters, digits, '_', '.' or "
+                                            "'-', not starting with '.' or '-': it names the output folder "
+                                            f"runs/<name> (got {name[:40]!r})")
     desc = Text().convert(tree.get("description"), "description", ctx) if tree.get("description") is not None else ""
     robots = _robots(tree.get("robot"), base, ctx) if tree.get("robot") is not None else []
     grid = _grid(tree.get("grid"), ctx)
