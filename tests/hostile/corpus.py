@@ -414,6 +414,14 @@ def cases() -> list[Case]:
                       ("dash", '"-rf"'), ("number", "123.0"), ("empty", '""')):
         add(Case(f"name.{cid}.simulate", "names", sim, {"r.yaml": minimal(name=name)}, expect=(2,),
                  out="runs"))
+    sweep = ("schema_version: 1\nname: NAME\nrobot: system1_robust\n"
+             "grid:\n  plant.zeta: {values: [0.01, 0.02]}\ncompute: [stability]\n")
+    add(Case("name.dotdot.sweep", "names", ["sweep", "{in}/s.yaml", "--quiet", "--workers", "0"],
+             {"s.yaml": sweep.replace("NAME", '"../../x"')}, out="runs", check=stderr_has("plain name")))
+    add(Case("limits.fifo.sweep", "limits", ["sweep", "{in}/fifo.yaml", "--quiet", "--workers", "0"],
+             setup=_mkfifo, timeout=10))
+    add(Case("out.sweep_is_file", "out", ["sweep", "{in}/s.yaml", "--quiet", "--workers", "0", "--out", "afile"],
+             {"s.yaml": sweep.replace("NAME", "s")}, setup=_a_file, check=stderr_has("--out")))
     add(Case("name.dotdot.audit", "names", ["audit", "{in}/r.yaml", "--quiet"],
              {"r.yaml": minimal(name='"../../x"')}, expect=(2,), out="runs"))
     add(Case("name.ok.default_out", "names", sim, {"r.yaml": minimal(name="safe-name_1.v2")},

@@ -205,10 +205,10 @@ def read_bytes_limited(path: Path, display: str, limit: int = MAX_FILE_BYTES, wh
     return data
 
 
-def read_source(path: Path, display: str) -> tuple[str, bytes]:
+def read_source(path: Path, display: str, what: str = "robot file") -> tuple[str, bytes]:
     """The text and bytes of a robot file, with located errors for unreadable, special, oversized or
     non-UTF-8 files (see :func:`read_bytes_limited`)."""
-    data = read_bytes_limited(path, display, what="robot file")
+    data = read_bytes_limited(path, display, what=what)
     return decode_source(data, display), data
 
 

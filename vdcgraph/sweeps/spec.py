@@ -274,7 +274,7 @@ def load_sweep(path: str | Path) -> SweepSpec:
         raise ConfigError(f"{path}: is a directory, not a sweep file")
     from vdcgraph.description.loader import read_source
 
-    text, _ = read_source(p, str(path))  # a regular file under the robot files' size limit, UTF-8
+    text, _ = read_source(p, str(path), "sweep file")  # a regular file under the robot files' size limit
     return load_sweep_text(text, str(path) if Path(path).exists() else str(p), base_dir=p.resolve().parent)
 
 
