@@ -632,7 +632,7 @@ def cases() -> list[Case]:
 
 
 QUICK = frozenset({
-    "name.dotdot.simulate", "name.abs.simulate", "name.nul.simulate", "name.long.simulate", "name.dotdot.audit",
+    "name.dotdot.simulate", "name.dotdot.sweep", "name.abs.simulate", "name.nul.simulate", "name.long.simulate", "name.dotdot.audit",
     "limits.alias_bomb.validate", "limits.alias_bomb.audit_run_dir", "limits.fifo", "limits.dev_zero",
     "limits.sections_1e9", "limits.elements_10000", "limits.dt_1e-9", "limits.series_order_1e6",
     "limits.flexible_modes_over_mesh", "flags.simulate.duration_1e9", "flags.stability.zeta_1e308",
