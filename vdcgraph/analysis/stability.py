@@ -196,7 +196,7 @@ def stability(model: Any, *, top: int = 8, n_flexible: int = 3, plant: Any = Non
     from vdcgraph import plant as plant_mod
 
     if getattr(model.plant, "model", "small_motion") == "large_motion":
-        from vdcgraph.errors import ConfigError, Location
+        from vdcgraph.errors import Location
 
         raise ConfigError("the exact stability certificate is for the linear (small-motion) plant: the "
                           "large-motion plant is nonlinear, its loop has no one-sample matrix "
