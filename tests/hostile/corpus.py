@@ -652,8 +652,10 @@ def main() -> int:
     ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     ap.add_argument("-k", default="", help="only cases whose id contains this")
     ap.add_argument("--fast", action="store_true", help="skip the slow cases")
+    ap.add_argument("--not-quick", action="store_true",
+                    help="skip the QUICK cases (pytest runs them: tests/hostile/test_corpus.py)")
     a = ap.parse_args()
-    chosen = [x for x in cases() if a.k in x.id and not (a.fast and x.slow)]
+    chosen = [x for x in cases() if a.k in x.id and not (a.fast and x.slow) and not (a.not_quick and x.id in QUICK)]
     bad = 0
     t0 = time.monotonic()
     for case in chosen:

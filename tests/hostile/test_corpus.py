@@ -18,12 +18,12 @@ import corpus
 
 SLOW = os.environ.get("VDCGRAPH_SLOW") == "1"
 CASES = corpus.cases()
+# Only the cases that run are collected (no skipped tests): the others run in tests/hostile/corpus.py.
+RUN = [c for c in CASES if SLOW or c.id in corpus.QUICK]
 
 
-@pytest.mark.parametrize("case", CASES, ids=[c.id for c in CASES])
+@pytest.mark.parametrize("case", RUN, ids=[c.id for c in RUN])
 def test_case_is_clean(case: corpus.Case, tmp_path: Path) -> None:
-    if case.id not in corpus.QUICK and not SLOW:
-        pytest.skip("not in corpus.QUICK: VDCGRAPH_SLOW=1 or python tests/hostile/corpus.py")
     outcome = corpus.run_case(case, tmp_path)
     assert corpus.problems(case, outcome) == [], outcome.stderr[-2000:]
 
