@@ -290,11 +290,26 @@ def _simulate_args(p: argparse.ArgumentParser) -> None:
     p.add_argument("--plant-modes", metavar="all|K",
                    help="override plant.flexible_modes: 'all' for the converged plant, or keep K flexible modes")
     p.add_argument("--quiet", action="store_true", help="print nothing but errors")
+    p.add_argument("--realtime", metavar="FACTOR", nargs="?", const=1.0, default=None, type=_realtime_factor,
+                   help="advance simulated time at FACTOR x wall time (default FACTOR 1: true speed, for "
+                        "watching a live viewer); without it the run goes as fast as it can")
     try:
         from vdcgraph.viz.rerun_log import add_arguments
     except ImportError:  # pragma: no cover - viz is part of the package
         return
     add_arguments(p)
+
+
+def _realtime_factor(text: str) -> float:
+    import math
+
+    try:
+        v = float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected a speed factor, got {text!r}") from None
+    if not (v > 0 and math.isfinite(v)):
+        raise argparse.ArgumentTypeError(f"expected a positive speed factor, got {text!r}")
+    return v
 
 
 class _ProgressBar:
@@ -383,22 +398,31 @@ def _simulate(args: argparse.Namespace) -> int:
     progress = _ProgressBar(sys.stderr) if sys.stderr.isatty() and not args.quiet else None
     from vdcgraph.viz import rerun_log
 
-    wants_rerun = rerun_log.enabled(args)
-    every = rerun_log.snapshot_every_for_args(args, model.simulation.dt) if wants_rerun else None
+    # With a --rerun* flag the run is streamed as it is computed (a block at least every 0.25 s of wall time):
+    # the viewer shows the beams while they move, and an interrupted run leaves its recording so far.
+    live, session = rerun_log.live_from_args(args, model.name) if rerun_log.enabled(args) else (None, None)
     # From here until the files are saved, a first SIGINT/SIGTERM only asks the run to stop at its next
-    # step (before the first one if the plant is still being built); what was computed is saved whole.
-    with interrupts.polling():
-        try:
-            result = simulate(model, progress=progress, snapshot_every=every)
-        finally:
-            if progress is not None:
-                progress.close()
-        result.save(out)
+    # step (before the first one if the plant is still being built); what was computed is saved whole,
+    # and streamed whole.
+    try:
+        with interrupts.polling():
+            try:
+                result = simulate(model, progress=progress, rerun=live, realtime=args.realtime)
+            finally:
+                if progress is not None:
+                    progress.close()
+            result.save(out)
+    except BaseException:
+        if session is not None:
+            session.close()  # the file keeps every block logged before the failure
+        raise
     s = result.summary
     signum = interrupts.requested()
     if signum is not None:  # (a signal while saving a complete run: it is saved whole, not marked)
         import signal
 
+        if session is not None:
+            session(wait=False)  # the recording of what was computed is delivered; no serving after a stop
         print(f"interrupted by {signal.Signals(signum).name} at t = {s['steps'] * s['dt']:.4g} s; "
               f"kept {s['steps']} steps in {out}/", file=sys.stderr)
         return 128 + signum
@@ -411,12 +435,10 @@ def _simulate(args: argparse.Namespace) -> int:
                 print(f"  {key:24s} {s[key]: .4g}")
         for key in (k for k in s if k.startswith("final_") and k.endswith("_pose")):
             print(f"  {key:24s} " + " ".join(f"{v: .4g}" for v in s[key]) + "   (x [m], y [m], angle [rad])")
-    if wants_rerun:
+    if session is not None:
         import signal
 
-        from vdcgraph.viz.rerun_log import from_args
-
-        from_args(args, result)
+        session()  # delivered (and with --rerun-serve: served until Ctrl-C)
         if interrupts.requested() == signal.SIGTERM:  # Ctrl-C ends serving normally; SIGTERM is a kill
             return 128 + signal.SIGTERM
     if result.diverged:

@@ -10,6 +10,7 @@ from __future__ import annotations
 import math
 import time
 from collections.abc import Callable
+from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
@@ -22,7 +23,7 @@ from vdcgraph.errors import ConfigError
 from vdcgraph.plant.sensors import build_sensors
 from vdcgraph.simulation.result import SimulationResult
 
-__all__ = ["simulate"]
+__all__ = ["LiveRun", "simulate"]
 
 # A measured deflection beyond this many robot lengths is an explosion, not a motion.
 _EXPLODE_LENGTHS = 1.0e3
@@ -38,6 +39,8 @@ def simulate(
     controller: Any = None,
     ideal_sensors: bool = False,
     observer: Callable[[int, np.ndarray, np.ndarray, np.ndarray, np.ndarray], None] | None = None,
+    rerun: Any = None,
+    realtime: float | None = None,
 ) -> SimulationResult:
     """Run the closed loop (or the open-loop driver) of a robot.
 
@@ -61,6 +64,14 @@ def simulate(
     ideal_sensors : bool
         Ignore ``model.sensors`` (no noise, no quantization). With noisy sensors, ``simulate`` also runs
         this noise-free twin and reports the command noise (RMS of f_B, m_B about it) in the summary.
+    rerun : rerun.RecordingStream or vdcgraph.viz.rerun_live.LiveLogger, optional
+        Stream the run into this recording while it is computed: beam shapes at 60 Hz of simulated time
+        and every scalar, in blocks of 0.5 s of simulated time (a ``LiveLogger`` sets the rate, the block
+        and the deflection scale). The stream's sinks stay the caller's; nothing of rerun is imported
+        without it.
+    realtime : float, optional
+        Pace the loop so that simulated time advances at ``realtime`` x wall time (1: true speed);
+        default: as fast as possible.
 
     Returns
     -------
@@ -116,6 +127,13 @@ def _simulate(model: Any, duration: float | None, *, progress: Callable[[int, in
     snaps_s: list[np.ndarray] = []
     limit = _EXPLODE_LENGTHS * sum(m.length for m in P.assembly.links)
     report = max(1, n // 100)
+    live = None
+    if rerun is not None:
+        from vdcgraph.viz.rerun_live import LiveLogger
+
+        live = rerun if isinstance(rerun, LiveLogger) else LiveLogger(rerun)
+        live.start(LiveRun(model, P, C, t, ref, meas_log, ctrl_log, names))
+    observer = _chain(observer, live, _Pacer(realtime, dt) if realtime else None)
     t0 = time.perf_counter()
     measure, step, cstep = P.measure, P.step, C.step
     stop = interrupts.requested
@@ -160,10 +178,7 @@ def _simulate(model: Any, duration: float | None, *, progress: Callable[[int, in
     if progress is not None:
         progress(k_end, n)
     t = t[:k_end]
-    series = {name: meas_log[:k_end, i] for i, name in enumerate(P.sensor_names)}
-    series.update(_task_columns(model, P, t, ref[:k_end], series, C))
-    for i, name in enumerate(names):
-        series[name] = ctrl_log[:k_end, i]
+    series = LiveRun(model, P, C, t, ref, meas_log, ctrl_log, names).series(0, k_end)
     summary = _summary(model, t, series, wall, diverged_at, why, T, dt, P.input_names, _tip_link_prefix(P))
     if getattr(model.plant, "model", "small_motion") != "small_motion":
         summary.update(_pose_summary(model, series))
@@ -179,8 +194,74 @@ def _simulate(model: Any, duration: float | None, *, progress: Callable[[int, in
     snapshots: dict[str, np.ndarray] = {}
     if snaps_k:
         snapshots = {"k": np.array(snaps_k), "x": np.array(snaps_x), "s": np.array(snaps_s)}
-    return SimulationResult(t=t, series=series, summary=summary, snapshots=snapshots,
-                            plant=P, controller=C, model=model)
+    result = SimulationResult(t=t, series=series, summary=summary, snapshots=snapshots,
+                              plant=P, controller=C, model=model)
+    if live is not None:
+        live.finish(result)
+    return result
+
+
+@dataclass
+class LiveRun:
+    """What a streaming observer may read of a run in progress: the preallocated logs the loop fills.
+
+    Row k of ``meas_log`` and ``ctrl_log`` is final once the observer has been called with k.
+    """
+
+    model: Any
+    plant: Any
+    controller: Any
+    t: np.ndarray
+    ref: np.ndarray
+    meas_log: np.ndarray
+    ctrl_log: np.ndarray
+    names: tuple[str, ...] | list[str]
+
+    def series(self, k0: int, k1: int) -> dict[str, np.ndarray]:
+        """The result's time-series columns over steps ``k0 .. k1 - 1`` (views of the logs; the task's
+        desired tip and tip error computed for the block)."""
+        P = self.plant
+        out = {name: self.meas_log[k0:k1, i] for i, name in enumerate(P.sensor_names)}
+        out.update(_task_columns(self.model, P, self.t[k0:k1], self.ref[k0:k1], out, self.controller))
+        for i, name in enumerate(self.names):
+            out[name] = self.ctrl_log[k0:k1, i]
+        return out
+
+
+class _Pacer:
+    """Observer holding the loop to ``factor`` x real time: every ~5 ms of simulated time it sleeps until
+    the wall clock has caught up (checking every step would cost a clock read per step for nothing)."""
+
+    def __init__(self, factor: float, dt: float) -> None:
+        if not (factor > 0 and math.isfinite(factor)):
+            raise ValueError(f"realtime must be a positive factor (got {factor})")
+        self.every = max(1, round(0.005 / dt))
+        self.wall_per_step = dt / factor  # [s of wall time per step]
+        self.t0 = 0.0
+
+    def __call__(self, k: int, x: np.ndarray, s: np.ndarray, y: np.ndarray, u: np.ndarray) -> None:
+        if k % self.every:
+            return
+        now = time.perf_counter()
+        if k == 0:
+            self.t0 = now
+            return
+        ahead = self.t0 + k * self.wall_per_step - now
+        if ahead > 0:
+            time.sleep(ahead)
+
+
+def _chain(*observers: Any) -> Any:
+    """One observer calling each given one in turn (None when none is given: the loop skips the call)."""
+    obs = [o for o in observers if o is not None]
+    if len(obs) <= 1:
+        return obs[0] if obs else None
+
+    def chained(k: int, x: np.ndarray, s: np.ndarray, y: np.ndarray, u: np.ndarray) -> None:
+        for o in obs:
+            o(k, x, s, y, u)
+
+    return chained
 
 
 def _disturbances(model: Any, P: Any, t: np.ndarray) -> tuple[np.ndarray | None, np.ndarray]:

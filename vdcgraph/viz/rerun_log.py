@@ -79,6 +79,7 @@ __all__ = [
     "add_arguments",
     "enabled",
     "from_args",
+    "live_from_args",
     "from_screen",
     "log_run",
     "open_stream",
@@ -277,13 +278,19 @@ def _strips(np: Any, X: Any, Y: Any) -> Any:
     return P
 
 
-def _log_robot(rr: Any, np: Any, stream: Any, result: Any, frames: Any, scale: float) -> list[float]:
-    """The robot view; returns the visual bounds [x0, x1, y0, y1] in screen coordinates."""
+def _log_robot(rr: Any, np: Any, stream: Any, result: Any, frames: Any, scale: float, *, k0: int = 0,
+               peaks: dict[str, float] | None = None) -> list[float]:
+    """The robot view; returns the visual bounds [x0, x1, y0, y1] in screen coordinates.
+
+    ``result`` may be a block of a run (its steps ``k0 ..``: the step timeline is offset by ``k0``);
+    ``peaks`` keeps the largest |f_B|, |m_B| seen so far across blocks (the glyphs' lengths are relative
+    to them), updated in place.
+    """
     from vdcgraph.viz.shapes import display
 
     model = result.model
     L = frames.total_length
-    times = _time_columns(rr, np, frames.t, frames.k)
+    times = _time_columns(rr, np, frames.t, frames.k + k0)
     ys: list[Any] = []
     radius = rr.Radius.ui_points(2.0)
     thin = rr.Radius.ui_points(1.0)
@@ -362,7 +369,7 @@ def _log_robot(rr: Any, np: Any, stream: Any, result: Any, frames: Any, scale: f
         stream.send_columns(f"/robot/{s.name}/body", indexes=times, columns=rr.Boxes2D.columns(centers=C))
         f = _series_at(np, result, "f_B", frames.k)
         if f is not None:
-            fmax = float(np.nanmax(np.abs(f))) if f.size else 0.0
+            fmax = _peak(np, f, peaks, "f_B")
             ell = 0.2 * L * (f / fmax if fmax > 0 else f * 0)
             V = np.stack([np.zeros(f.size), to_screen(ell)], axis=1).astype(np.float32)
             ys.append((cy + ell)[:, None])
@@ -372,7 +379,7 @@ def _log_robot(rr: Any, np: Any, stream: Any, result: Any, frames: Any, scale: f
                 origins=C, vectors=V, labels=[f"f_B = {_fmt(v)} N" for v in f]))
         m = _series_at(np, result, "m_B", frames.k)
         if m is not None:
-            mmax = float(np.nanmax(np.abs(m))) if m.size else 0.0
+            mmax = _peak(np, m, peaks, "m_B")
             sweep = 1.5 * math.pi * (m / mmax if mmax > 0 else m * 0)  # counter-clockwise for m > 0
             r = 1.6 * hy
             u = np.linspace(0.0, 1.0, 24)
@@ -490,6 +497,15 @@ def _length_text(v: float) -> str:
     return f"{v * 1e6:g} µm"
 
 
+def _peak(np: Any, a: Any, peaks: dict[str, float] | None, name: str) -> float:
+    """Largest finite |a| (0 for none), at least ``peaks[name]``, which it then becomes."""
+    finite = np.abs(a[np.isfinite(a)]) if a.size else a
+    v = max(float(finite.max()) if finite.size else 0.0, (peaks or {}).get(name, 0.0))
+    if peaks is not None:
+        peaks[name] = v
+    return v
+
+
 def _series_at(np: Any, result: Any, name: str, k: Any) -> Any:
     a = result.series.get(name)
     return None if a is None else np.asarray(a, dtype=float)[k]
@@ -548,10 +564,13 @@ def _series_groups(model: Any, frames: Any, names: list[str]) -> list[tuple[str,
     return groups
 
 
-def _log_series(rr: Any, np: Any, stream: Any, result: Any, frames: Any = None) -> dict[str, list[str]]:
-    """Every series at every step (one ``send_columns`` each); returns {plot title: [entity paths]}."""
+def _log_series(rr: Any, np: Any, stream: Any, result: Any, frames: Any = None, *, k0: int = 0
+                ) -> dict[str, list[str]]:
+    """Every series at every step (one ``send_columns`` each); returns {plot title: [entity paths]}.
+
+    ``result`` may be a block of a run starting at step ``k0``."""
     n = int(np.asarray(result.t).size)
-    times = _time_columns(rr, np, result.t, np.arange(n, dtype=np.int64))
+    times = _time_columns(rr, np, result.t, np.arange(k0, k0 + n, dtype=np.int64))
     names = list(result.series)
     owners = list(dict.fromkeys(nm.rsplit(".", 1)[0] for nm in names if "." in nm))
     paths: dict[str, str] = {}
@@ -890,6 +909,23 @@ def snapshot_every_for_args(args: argparse.Namespace, dt: float) -> int | None:
     if not enabled(args):
         return None
     return snapshot_every(dt, getattr(args, "rerun_rate", DEFAULT_RATE_HZ))
+
+
+def live_from_args(args: argparse.Namespace, name: str, *, out: Any = None) -> tuple[Any, RerunSession]:
+    """The :class:`~vdcgraph.viz.rerun_live.LiveLogger` and the session of the ``--rerun*`` flags, for
+    ``simulate(..., rerun=logger)``; call the session after the run (``finish``), or ``session.close()``
+    when the run is abandoned."""
+    from vdcgraph.viz.rerun_live import LiveLogger
+
+    stream, finish = open_stream(save=args.rerun, spawn=args.rerun_spawn, serve=args.rerun_serve,
+                                 connect=args.rerun_connect, name=name, out=out)
+    try:
+        live = LiveLogger(stream, rate_hz=args.rerun_rate,
+                          deflection_scale=getattr(args, "rerun_deflection_scale", None))
+    except BaseException:
+        finish.close()
+        raise
+    return live, finish
 
 
 def from_args(args: argparse.Namespace, result: Any, *, out: Any = None) -> bool:
