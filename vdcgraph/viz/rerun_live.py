@@ -144,17 +144,17 @@ class LiveLogger:
         rr, run, k0 = self.rr, self.run, self._k0
         self._next = k1 - 1 + self.block_steps
         n_snap = sum(1 for k in self._sk if k < k1)
-        if k1 <= k0 or (n_snap == 0 and not final):
+        if k1 <= k0 or (n_snap == 0 and (not final or self.blocks == 0)):
             return
         snaps = {"k": np.asarray(self._sk[:n_snap], dtype=np.int64) - k0, "x": np.array(self._sx[:n_snap]),
                  "s": np.array(self._ss[:n_snap])} if n_snap else {}
         part = SimulationResult(t=run.t[k0:k1], series=run.series(k0, k1), summary={}, snapshots=snaps,
                                 plant=run.plant, controller=run.controller, model=run.model)
-        import warnings
-
-        with warnings.catch_warnings():
-            warnings.simplefilter("ignore")  # a final block without a snapshot: its cubic shapes are fine
-            frames = robot_frames(part, self.rate_hz)
+        if n_snap == 0:  # the run's last steps, after its last shape: their scalars only
+            rl._log_series(rr, np, self._out, part, None, k0=k0)
+            self._k0 = k1
+            return
+        frames = robot_frames(part, self.rate_hz)
         first = self.blocks == 0
         if first and self.scale is None:
             L = frames.total_length

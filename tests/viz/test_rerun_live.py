@@ -1,0 +1,224 @@
+"""Streaming a run into Rerun while it is computed: recordings read back with ``rerun.chunk.RrdReader``.
+
+The sink of the ``--rerun-connect`` test is Rerun's own gRPC server (``rerun --save``, headless), bound to
+127.0.0.1; nothing here asserts wall-clock timings (the benchmark does): arrival *before the end of the
+run* is shown by reading the sink while the simulating process is still alive.
+"""
+
+from __future__ import annotations
+
+import os
+import signal
+import socket
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+import vdcgraph
+from test_rerun import _chunks, _static, _temporal  # the readers of the after-the-run tests
+from vdcgraph.viz import rerun_log
+from vdcgraph.viz.shapes import undo_display
+
+ROOT = Path(__file__).resolve().parents[2]
+ROBOTS = ROOT / "robots"
+ENV = {**os.environ, "PYTHONPATH": str(ROOT)}  # the subprocesses run this checkout's code
+
+
+def _steps(path: Path, entity: str) -> np.ndarray:
+    return _temporal(path, entity, "Scalars:scalars")[0]
+
+
+@pytest.fixture(scope="module")
+def live(tmp_path_factory):
+    """(result, recording) of a 2 s paper_system1 run streamed from Python with ``simulate(rerun=stream)``."""
+    import rerun as rr
+
+    model = vdcgraph.load_robot(ROBOTS / "paper_system1.yaml")
+    path = tmp_path_factory.mktemp("live") / "live.rrd"
+    stream = rr.RecordingStream("vdcgraph", make_default=False, make_thread_default=False)
+    stream.save(str(path))
+    every = rerun_log.snapshot_every(model.simulation.dt)
+    # The run keeps its own snapshots at the same steps, to check the streamed shapes against.
+    result = vdcgraph.simulate(model, duration=2.0, rerun=stream, snapshot_every=every)
+    stream.disconnect()
+    return result, path
+
+
+def test_python_stream_holds_every_step_and_the_after_the_run_entities(live):
+    result, path = live
+    step, values = _temporal(path, "/series/tip_error", "Scalars:scalars")
+    np.testing.assert_array_equal(step, np.arange(result.t.size))  # every step once, across the blocks
+    np.testing.assert_array_equal([v[0] for v in values], result.series["tip_error"])
+    chunks = [ch for ch in _chunks(path, "/series/tip_error") if not ch.is_static]
+    assert len(chunks) >= 4  # sent in blocks of 0.5 s, not once at the end
+    paths = {ch.entity_path for ch in _chunks(path)}
+    for name in ("/robot/link/actual", "/robot/link/required", "/robot/link/frame", "/robot/tip/actual",
+                 "/robot/tip/desired", "/robot/base/body", "/robot/base/force", "/robot/base/moment",
+                 "/robot/scale_bar", "/series/f_B", "/model/source", "/model/parameters", "/model/notes"):
+        assert name in paths, name
+    # One static style per entity, not one per block.
+    assert sum(1 for ch in _chunks(path, "/robot/link/actual") if ch.is_static) == 1
+    notes = [ch.to_record_batch().column("TextDocument:text").to_pylist()[-1]
+             for ch in _chunks(path, "/model/notes") if ch.is_static]
+    assert any("## Summary" in str(n) for n in notes)  # the summary, added at the end of the run
+
+
+def test_python_stream_shapes_equal_the_plant_and_the_controller(live):
+    result, path = live
+    scale = _static(path, "/robot", "deflection_scale")
+    assert scale > 1
+    step, strips = _temporal(path, "/robot/link/actual", "LineStrips2D:strips")
+    _, req = _temporal(path, "/robot/link/required", "LineStrips2D:strips")
+    snaps, P, C = result.snapshots, result.plant, result.controller
+    assert step.size >= 2.0 * 60 * 0.9 and np.all(np.isin(step, snaps["k"]))
+    for j in (step.size // 4, step.size - 1):
+        k = int(step[j])
+        i = int(np.flatnonzero(snaps["k"] == k)[0])
+        pts = np.asarray(strips[j][0], dtype=np.float64)
+        X = pts[:, 0]
+        ref = result.series["y0"][k] + result.series["yp0"][k] * X
+        got = undo_display(rerun_log.from_screen(pts[:, 1]), ref, scale)
+        want = P.field_operator(0, X) @ snaps["x"][i][: P.n_modes]
+        tol = 4 * np.finfo(np.float32).eps * max(1.0, np.abs(pts[:, 1]).max()) / scale + 1e-12
+        np.testing.assert_allclose(got, want, rtol=0, atol=tol)
+        assert np.abs(want - ref).max() > 100 * tol  # the beam bends: not vacuous
+        rp = np.asarray(req[j][0], dtype=np.float64)
+        yr = undo_display(rerun_log.from_screen(rp[:, 1]), ref, scale)
+        np.testing.assert_allclose(yr, C.required_fields(snaps["s"][i])["link"][1], rtol=0, atol=tol)
+
+
+def test_python_stream_has_the_blueprint(live):
+    from rerun.chunk import RrdReader
+
+    bps = RrdReader(live[1]).blueprints()
+    assert len(bps) == 1
+
+
+def test_plain_simulate_imports_no_rerun():
+    code = ("import sys, vdcgraph; m = vdcgraph.load_robot('paper_system1'); "
+            "vdcgraph.simulate(m, duration=0.05); vdcgraph.simulate(m, duration=0.05, realtime=50.0); "
+            "assert 'rerun' not in sys.modules, 'rerun imported'")
+    subprocess.run([sys.executable, "-c", code], check=True, env=ENV, cwd=ROOT)
+
+
+def test_realtime_is_refused_when_not_positive(tmp_path):
+    for bad in ("0", "-1", "nan", "fast"):
+        p = subprocess.run([sys.executable, "-m", "vdcgraph", "simulate", "paper_system1", "--duration", "0.01",
+                            "--out", str(tmp_path), "--realtime", bad], env=ENV, cwd=ROOT,
+                           capture_output=True, text=True)
+        assert p.returncode == 2 and "--realtime" in p.stderr and "Traceback" not in p.stderr, p.stderr
+
+
+def _free_port() -> int:
+    with socket.socket() as s:
+        s.bind(("127.0.0.1", 0))
+        return int(s.getsockname()[1])
+
+
+def _wait_for(cond, proc: subprocess.Popen, timeout: float) -> bool:
+    """Poll ``cond()`` until it is true (True), ``proc`` ends or ``timeout`` passes (False)."""
+    deadline = time.monotonic() + timeout
+    while time.monotonic() < deadline:
+        if cond():
+            return True
+        if proc.poll() is not None:
+            return bool(cond())
+        time.sleep(0.1)
+    return False
+
+
+def _growing(path: Path) -> list:
+    """Chunks of a recording that may still be being written (no footer yet: read as a stream)."""
+    import warnings
+
+    from rerun.chunk import RrdReader
+
+    if not path.exists() or path.stat().st_size == 0:
+        return []
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")  # "no footer/manifest": expected while the sink writes
+        try:
+            return list(RrdReader(path).stream())
+        except Exception:  # a message half-written by the sink, or no recording yet
+            return []
+
+
+def _max_step(path: Path, entity: str) -> int:
+    """Largest step of ``entity`` in a recording that may still be being written (-1: none yet)."""
+    best = -1
+    for ch in _growing(path):
+        if ch.entity_path == entity and not ch.is_static:
+            best = max(best, int(ch.to_record_batch().column("step").to_numpy().max()))
+    return best
+
+
+def test_connect_streams_to_a_grpc_sink_while_the_run_goes(tmp_path):
+    from vdcgraph.viz.rerun_log import _rerun_cli
+
+    port = _free_port()
+    sink_file = tmp_path / "sink.rrd"
+    sink = subprocess.Popen([_rerun_cli(), "--bind", "127.0.0.1", "--port", str(port), "--save", str(sink_file)],
+                            stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL, stdin=subprocess.DEVNULL)
+    try:
+        deadline = time.monotonic() + 30
+        while True:  # the sink listens
+            try:
+                socket.create_connection(("127.0.0.1", port), timeout=0.2).close()
+                break
+            except OSError:
+                assert sink.poll() is None and time.monotonic() < deadline, "the rerun sink did not start"
+                time.sleep(0.1)
+        url = f"rerun+http://127.0.0.1:{port}/proxy"
+        # Paced at real time, the 5 s run lasts at least 5 s whatever the load: its first blocks (0.5 s each)
+        # must reach the sink while the process is still running.
+        run = subprocess.Popen([sys.executable, "-m", "vdcgraph", "simulate", "paper_system1", "--duration", "5",
+                                "--realtime", "--quiet", "--out", str(tmp_path / "out"), "--rerun-connect", url],
+                               env=ENV, cwd=ROOT, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+        try:
+            arrived = _wait_for(lambda: _max_step(sink_file, "/robot/link/actual") >= 0, run, timeout=120)
+            alive = run.poll() is None
+            seen = _max_step(sink_file, "/robot/link/actual")
+        finally:
+            out, err = run.communicate(timeout=120)
+        assert run.returncode == 0, err
+        assert arrived and alive, "no /robot data reached the sink before the run ended"
+        assert 0 <= seen < 5000  # part of the run, while it was going
+        # After the run, the sink has all of it.
+        assert _wait_for(lambda: _max_step(sink_file, "/series/tip_error") == 5000, sink, timeout=30)
+    finally:
+        sink.terminate()
+        sink.wait(timeout=10)
+
+
+def test_sigint_half_way_leaves_a_valid_recording_and_the_run_so_far(tmp_path):
+    rrd, out = tmp_path / "run.rrd", tmp_path / "out"
+    run = subprocess.Popen([sys.executable, "-m", "vdcgraph", "simulate", "paper_system1", "--duration", "6",
+                            "--realtime", "--quiet", "--out", str(out), "--rerun", str(rrd)],
+                           env=ENV, cwd=ROOT, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    try:
+        # Half-way: once the file holds 2.5 s of the 6 s run (paced at real time, a block each 0.5 s).
+        reached = _wait_for(lambda: _max_step(rrd, "/series/tip_error") >= 2499, run, timeout=120)
+        assert reached and run.poll() is None, "the run ended before it could be interrupted"
+        run.send_signal(signal.SIGINT)
+        _, err = run.communicate(timeout=60)
+    finally:
+        if run.poll() is None:
+            run.kill()
+            run.wait()
+    assert run.returncode == 130, err
+    assert "Traceback" not in err
+    from rerun.chunk import RrdReader
+
+    assert len(RrdReader(rrd).blueprints()) == 1
+    step = _steps(rrd, "/series/tip_error")
+    last = int(step.max())
+    assert 2499 <= last < 6000  # the first part, not the whole run
+    np.testing.assert_array_equal(np.sort(step), np.arange(last + 1))  # contiguous from the start
+    assert "/robot/link/actual" in {c.entity_path for c in _chunks(rrd)}
+    # What was computed is also in --out, at least as far as the recording goes.
+    data = np.genfromtxt(out / "timeseries.csv", delimiter=",", names=True)
+    assert last + 1 <= data.size < 6001
