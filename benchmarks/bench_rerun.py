@@ -1,8 +1,16 @@
-"""Cost of Rerun logging: a 60 s run of paper_system1 with and without an .rrd recording.
+"""Cost of Rerun logging: a 60 s run of paper_system1 with and without an .rrd recording; real-time pacing.
 
     python benchmarks/bench_rerun.py [--robot paper_system1] [--duration 60] [--repeat 3] [--rate 60]
+                                     [--realtime-duration 3]
 
-Two measurements, each variant run ``--repeat`` times (the best counts):
+Four measurements, each variant run ``--repeat`` times (the best counts):
+
+* **live streaming** (issue 12's criterion): a fresh interpreter runs ``simulate`` with the run streamed
+  into an ``.rrd`` file while it is computed (``simulate(..., rerun=LiveLogger(stream))``, what
+  ``vdcgraph simulate --rerun PATH.rrd`` does), against the same without Rerun, side by side. Target
+  <= 1.3x.
+* **real-time pacing**: ``simulate(..., realtime=1)`` on a ``--realtime-duration`` run; the loop's wall
+  time (``summary["wall_time"]``) against the simulated time. Target within 10 %.
 
 * **end to end** (the issue's criterion): a fresh interpreter does what ``vdcgraph simulate ROBOT`` does
   (import vdcgraph, load, simulate) versus the same with ``--rerun PATH.rrd`` (snapshots for the shapes,
@@ -32,6 +40,13 @@ def _child(mode: str, robot: str, duration: float, rate: float, path: str) -> No
     from vdcgraph.viz import rerun_log
 
     model = vdcgraph.load_robot(robot)
+    if mode == "live":
+        from vdcgraph.viz.rerun_live import LiveLogger
+
+        stream, finish = rerun_log.open_stream(save=path, name=model.name)
+        vdcgraph.simulate(model, duration=duration, rerun=LiveLogger(stream, rate_hz=rate))
+        finish()
+        return
     every = rerun_log.snapshot_every(model.simulation.dt, rate) if mode == "rerun" else None
     result = vdcgraph.simulate(model, duration=duration, snapshot_every=every)
     if mode == "rerun":
@@ -61,7 +76,8 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--duration", type=float, default=60.0)
     ap.add_argument("--repeat", type=int, default=3)
     ap.add_argument("--rate", type=float, default=60.0, help="shapes per simulated second")
-    ap.add_argument("--child", choices=["plain", "rerun"], help=argparse.SUPPRESS)
+    ap.add_argument("--realtime-duration", type=float, default=3.0, help="simulated time of the paced run [s]")
+    ap.add_argument("--child", choices=["plain", "rerun", "live"], help=argparse.SUPPRESS)
     ap.add_argument("--out", help=argparse.SUPPRESS)
     args = ap.parse_args(argv)
     if args.child:
@@ -78,6 +94,17 @@ def main(argv: list[str] | None = None) -> int:
         e2e_plain = [_end_to_end("plain", args, path) for _ in range(args.repeat)]
         e2e_rerun = [_end_to_end("rerun", args, path) for _ in range(args.repeat)]
         size = os.path.getsize(path)
+        # Side by side: plain and live alternate, so that a change of the machine's load hits both.
+        e2e_plain2, e2e_live = [], []
+        for _ in range(args.repeat):
+            e2e_plain2.append(_end_to_end("plain", args, path))
+            e2e_live.append(_end_to_end("live", args, path))
+        size_live = os.path.getsize(path)
+        paced = []
+        for _ in range(args.repeat):
+            t0 = time.perf_counter()
+            r = vdcgraph.simulate(model, duration=args.realtime_duration, realtime=1.0)
+            paced.append((r.summary["wall_time"], time.perf_counter() - t0))
         imp = min(_import_cost() for _ in range(args.repeat))
 
         vdcgraph.simulate(model, duration=0.1)
@@ -116,7 +143,19 @@ def main(argv: list[str] | None = None) -> int:
     print(f"  log_run + close the file      {min(log):.3f} s   (runs {runs(log)})")
     print(f"  ratio (import included)       {(min(snap) + imp + min(log)) / min(plain):.2f}x")
     print(f"recording size  {size / 1e6:.1f} MB")
-    return 0 if ratio <= 1.5 else 1
+    live_ratio = min(e2e_live) / min(e2e_plain2)
+    print("live streaming (fresh interpreter: import, load, simulate streaming into an .rrd as it goes)")
+    print(f"  without Rerun    {min(e2e_plain2):.3f} s   (runs {runs(e2e_plain2)})")
+    print(f"  streamed live    {min(e2e_live):.3f} s   (runs {runs(e2e_live)})")
+    print(f"  ratio            {live_ratio:.2f}x   (target <= 1.3x)")
+    print(f"  recording size   {size_live / 1e6:.1f} MB")
+    loop = [w for w, _ in paced]
+    err = max(abs(w - args.realtime_duration) for w in loop) / args.realtime_duration
+    print(f"real-time pacing ({args.realtime_duration:g} s simulated, realtime=1)")
+    print(f"  loop wall time   {runs(loop)} s   (worst {100 * err:.1f} % off; target within 10 %)")
+    print(f"  with plant build {runs([w for _, w in paced])} s")
+    ok = ratio <= 1.5 and live_ratio <= 1.3 and err <= 0.10
+    return 0 if ok else 1
 
 
 if __name__ == "__main__":

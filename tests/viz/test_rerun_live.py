@@ -42,8 +42,13 @@ def live(tmp_path_factory):
     stream = rr.RecordingStream("vdcgraph", make_default=False, make_thread_default=False)
     stream.save(str(path))
     every = rerun_log.snapshot_every(model.simulation.dt)
-    # The run keeps its own snapshots at the same steps, to check the streamed shapes against.
-    result = vdcgraph.simulate(model, duration=2.0, rerun=stream, snapshot_every=every)
+    # The run keeps its own snapshots at the same steps, to check the streamed shapes against; blocks of
+    # 0.25 s of simulated time at most (the default is 1 s): eight of them or more.
+    from vdcgraph.viz.rerun_live import LiveLogger
+
+    logger = LiveLogger(stream, block=0.25)
+    result = vdcgraph.simulate(model, duration=2.0, rerun=logger, snapshot_every=every)
+    assert logger.blocks >= 8
     stream.disconnect()
     return result, path
 
@@ -54,7 +59,7 @@ def test_python_stream_holds_every_step_and_the_after_the_run_entities(live):
     np.testing.assert_array_equal(step, np.arange(result.t.size))  # every step once, across the blocks
     np.testing.assert_array_equal([v[0] for v in values], result.series["tip_error"])
     chunks = [ch for ch in _chunks(path, "/series/tip_error") if not ch.is_static]
-    assert len(chunks) >= 4  # sent in blocks of 0.5 s, not once at the end
+    assert len(chunks) >= 8  # sent block by block, not once at the end
     paths = {ch.entity_path for ch in _chunks(path)}
     for name in ("/robot/link/actual", "/robot/link/required", "/robot/link/frame", "/robot/tip/actual",
                  "/robot/tip/desired", "/robot/base/body", "/robot/base/force", "/robot/base/moment",
@@ -173,8 +178,8 @@ def test_connect_streams_to_a_grpc_sink_while_the_run_goes(tmp_path):
                 assert sink.poll() is None and time.monotonic() < deadline, "the rerun sink did not start"
                 time.sleep(0.1)
         url = f"rerun+http://127.0.0.1:{port}/proxy"
-        # Paced at real time, the 5 s run lasts at least 5 s whatever the load: its first blocks (0.5 s each)
-        # must reach the sink while the process is still running.
+        # Paced at real time, the 5 s run lasts at least 5 s whatever the load: its first blocks (0.25 s of
+        # wall time each) must reach the sink while the process is still running.
         run = subprocess.Popen([sys.executable, "-m", "vdcgraph", "simulate", "paper_system1", "--duration", "5",
                                 "--realtime", "--quiet", "--out", str(tmp_path / "out"), "--rerun-connect", url],
                                env=ENV, cwd=ROOT, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
@@ -200,7 +205,7 @@ def test_sigint_half_way_leaves_a_valid_recording_and_the_run_so_far(tmp_path):
                             "--realtime", "--quiet", "--out", str(out), "--rerun", str(rrd)],
                            env=ENV, cwd=ROOT, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
     try:
-        # Half-way: once the file holds 2.5 s of the 6 s run (paced at real time, a block each 0.5 s).
+        # Half-way: once the file holds 2.5 s of the 6 s run (paced at real time, a block each 0.25 s).
         reached = _wait_for(lambda: _max_step(rrd, "/series/tip_error") >= 2499, run, timeout=120)
         assert reached and run.poll() is None, "the run ended before it could be interrupted"
         run.send_signal(signal.SIGINT)

@@ -1,8 +1,8 @@
 """Streaming a run into Rerun while it is computed (``simulate(..., rerun=stream)``, ``simulate --rerun*``).
 
 A :class:`LiveLogger` is a ``simulate`` observer. Per step it does almost nothing: at the shape rate
-(default 60 Hz of simulated time) it copies the plant and controller states, and once per *block* of
-simulated time (default 0.5 s) it logs the block: the shapes of every link, joint, rigid body, end
+(default 60 Hz of simulated time) it copies the plant and controller states, and once per *block* (at
+most 1 s of simulated time or 0.25 s of wall time, whichever comes first) it logs the block: the shapes of every link, joint, rigid body, end
 effector and base (the same entities and drawings as :func:`vdcgraph.viz.rerun_log.log_run`, one
 ``send_columns`` per entity and block) and every scalar of the block (one ``send_columns`` per series).
 Sinks write as data arrives, so a ``.rrd`` file holds every block logged so far: a run stopped by Ctrl-C
@@ -24,41 +24,25 @@ Nothing here imports ``rerun`` at module level; the logger imports it when it is
 from __future__ import annotations
 
 import math
+import time
 from typing import Any
 
 import numpy as np
 
 from vdcgraph.viz.rerun_log import DEFAULT_RATE_HZ, snapshot_every
 
-__all__ = ["DEFAULT_BLOCK", "SCALE_WAIT", "LiveLogger"]
+__all__ = ["DEFAULT_BLOCK", "DEFAULT_BLOCK_WALL", "SCALE_WAIT", "LiveLogger"]
 
-DEFAULT_BLOCK = 0.5
-"""Simulated seconds per logged block (the issue's 0.1-1 s: a viewer sees the run with this lag)."""
+DEFAULT_BLOCK = 1.0
+"""Longest block [s of simulated time]: a fast run is logged in blocks of this length (each block costs
+a ``send_columns`` per entity, so fewer blocks cost less)."""
+
+DEFAULT_BLOCK_WALL = 0.25
+"""Longest block [s of wall time]: a slow or paced run is logged at least this often, so that a viewer
+follows it within a fraction of a second."""
 
 SCALE_WAIT = 2.0
 """Simulated seconds the first block may be held back while the robot has not deflected yet."""
-
-
-class _StaticOnce:
-    """A stream wrapper logging each static entity only the first time.
-
-    The block loggers of :mod:`.rerun_log` log an entity's style (colour, radius, label) as static data
-    next to its columns; for the second block on, re-sending the same style would only grow the file.
-    """
-
-    def __init__(self, stream: Any) -> None:
-        self._stream = stream
-        self._seen: set[str] = set()
-
-    def log(self, path: str, *args: Any, static: bool = False, **kwargs: Any) -> None:
-        if static:
-            if path in self._seen:
-                return
-            self._seen.add(path)
-        self._stream.log(path, *args, static=static, **kwargs)
-
-    def __getattr__(self, name: str) -> Any:
-        return getattr(self._stream, name)
 
 
 class LiveLogger:
@@ -72,7 +56,9 @@ class LiveLogger:
     rate_hz : float
         Beam shapes per second of simulated time [Hz].
     block : float
-        Simulated time per logged block [s].
+        Longest block [s of simulated time].
+    block_wall : float
+        Longest block [s of wall time]. Blocks end at a shape step, when either limit is reached.
     deflection_scale : float, optional
         Magnification of lateral deviations from the base frame; default: chosen from the first block.
 
@@ -82,7 +68,7 @@ class LiveLogger:
     """
 
     def __init__(self, stream: Any, *, rate_hz: float = DEFAULT_RATE_HZ, block: float = DEFAULT_BLOCK,
-                 deflection_scale: float | None = None) -> None:
+                 block_wall: float = DEFAULT_BLOCK_WALL, deflection_scale: float | None = None) -> None:
         import rerun as rr
 
         if not (block > 0 and math.isfinite(block)):
@@ -93,6 +79,7 @@ class LiveLogger:
         self.stream = stream
         self.rate_hz = float(rate_hz)
         self.block = float(block)
+        self.block_wall = float(block_wall)
         self.scale = deflection_scale
         self.run: Any = None
         self.blocks = 0  # blocks logged so far
@@ -112,14 +99,16 @@ class LiveLogger:
         self._sk: list[int] = []
         self._sx: list[np.ndarray] = []
         self._ss: list[np.ndarray] = []
-        self._out = _StaticOnce(self.stream)
+        self._wall_next = time.perf_counter() + self.block_wall
 
     def __call__(self, k: int, x: np.ndarray, s: np.ndarray, y: np.ndarray, u: np.ndarray) -> None:
-        if k % self.every == 0:
-            self._sk.append(k)
-            self._sx.append(x.copy())
-            self._ss.append(s.copy())
-        if k >= self._next:
+        if k % self.every:
+            return
+        self._sk.append(k)
+        self._sx.append(x.copy())
+        self._ss.append(s.copy())
+        # A clock read per shape step (not per step) keeps slow and paced runs' blocks short.
+        if k >= self._next or time.perf_counter() >= self._wall_next:
             self._log_block(k + 1, final=False)
 
     def finish(self, result: Any) -> None:
@@ -143,6 +132,7 @@ class LiveLogger:
 
         rr, run, k0 = self.rr, self.run, self._k0
         self._next = k1 - 1 + self.block_steps
+        self._wall_next = time.perf_counter() + self.block_wall
         n_snap = sum(1 for k in self._sk if k < k1)
         if k1 <= k0 or (n_snap == 0 and (not final or self.blocks == 0)):
             return
@@ -151,7 +141,7 @@ class LiveLogger:
         part = SimulationResult(t=run.t[k0:k1], series=run.series(k0, k1), summary={}, snapshots=snaps,
                                 plant=run.plant, controller=run.controller, model=run.model)
         if n_snap == 0:  # the run's last steps, after its last shape: their scalars only
-            rl._log_series(rr, np, self._out, part, None, k0=k0)
+            rl._log_series(rr, np, self.stream, part, None, k0=k0, styles=False)
             self._k0 = k1
             return
         frames = robot_frames(part, self.rate_hz)
@@ -161,8 +151,10 @@ class LiveLogger:
             if not final and frames.max_deflection() <= 1e-9 * L and k1 * float(run.model.simulation.dt) < SCALE_WAIT:
                 return  # nothing has moved yet: wait for a deflection to choose the scale from
             self.scale = auto_deflection_scale(frames)
-        bounds = rl._log_robot(rr, np, self._out, part, frames, float(self.scale), k0=k0, peaks=self._peaks)
-        plots = rl._log_series(rr, np, self._out, part, frames, k0=k0)
+        # Styles (static colours, radii, labels) with the first block only.
+        bounds = rl._log_robot(rr, np, self.stream, part, frames, float(self.scale), k0=k0, peaks=self._peaks,
+                               styles=first)
+        plots = rl._log_series(rr, np, self.stream, part, frames, k0=k0, styles=first)
         if first:
             rl._log_static(rr, self.stream, part, frames, float(self.scale), self.rate_hz)
             self.stream.send_blueprint(rl._blueprint(run.model, float(self.scale), bounds, plots),

@@ -279,12 +279,13 @@ def _strips(np: Any, X: Any, Y: Any) -> Any:
 
 
 def _log_robot(rr: Any, np: Any, stream: Any, result: Any, frames: Any, scale: float, *, k0: int = 0,
-               peaks: dict[str, float] | None = None) -> list[float]:
+               peaks: dict[str, float] | None = None, styles: bool = True) -> list[float]:
     """The robot view; returns the visual bounds [x0, x1, y0, y1] in screen coordinates.
 
     ``result`` may be a block of a run (its steps ``k0 ..``: the step timeline is offset by ``k0``);
     ``peaks`` keeps the largest |f_B|, |m_B| seen so far across blocks (the glyphs' lengths are relative
-    to them), updated in place.
+    to them), updated in place. ``styles=False`` skips the static styles (colours, radii, labels) that a
+    first block has already logged: building them costs more than the block's columns.
     """
     from vdcgraph.viz.shapes import display
 
@@ -295,12 +296,14 @@ def _log_robot(rr: Any, np: Any, stream: Any, result: Any, frames: Any, scale: f
     radius = rr.Radius.ui_points(2.0)
     thin = rr.Radius.ui_points(1.0)
     tag = f"deflection ×{scale:g}" if scale != 1 else "true scale"
-    stream.log("/robot", rr.AnyValues(robot=model.name, deflection_scale=scale, shapes_from=frames.source),
-               static=True)
+    if styles:
+        stream.log("/robot", rr.AnyValues(robot=model.name, deflection_scale=scale, shapes_from=frames.source),
+                   static=True)
     for s in model.subsystems:
         values = _params_values(s.params)
         if values:
-            stream.log(f"/robot/{s.name}", rr.AnyValues(type=s.type, **values), static=True)
+            if styles:
+                stream.log(f"/robot/{s.name}", rr.AnyValues(type=s.type, **values), static=True)
     tip_of: dict[int, tuple[Any, Any]] = {}
     for lk in frames.links:
         X = lk.X
@@ -309,24 +312,27 @@ def _log_robot(rr: Any, np: Any, stream: Any, result: Any, frames: Any, scale: f
         # The actual base frame line (what the magnification is measured from), two points per frame.
         ends = np.array([X[0], X[-1]])
         Yf = frames.reference(ends)
-        stream.log(f"{base}/frame", rr.LineStrips2D.from_fields(
-            colors=[_GREY], radii=thin, labels=[], draw_order=1.0), static=True)
+        if styles:
+            stream.log(f"{base}/frame", rr.LineStrips2D.from_fields(
+                colors=[_GREY], radii=thin, labels=[], draw_order=1.0), static=True)
         stream.send_columns(f"{base}/frame", indexes=times,
                             columns=rr.LineStrips2D.columns(strips=_strips(np, ends, Yf)))
         Ya = display(lk.actual, ref, scale)
         ys.append(Ya)
         what = "actual y(x)" if lk.actual_exact else "actual y(x) (cubic through the measured ends)"
-        stream.log(f"{base}/actual", rr.LineStrips2D.from_fields(
-            colors=[_BLUE], radii=radius, labels=[f"{lk.name}: {what}, {tag}"], show_labels=False,
-            draw_order=3.0), static=True)
+        if styles:
+            stream.log(f"{base}/actual", rr.LineStrips2D.from_fields(
+                colors=[_BLUE], radii=radius, labels=[f"{lk.name}: {what}, {tag}"], show_labels=False,
+                draw_order=3.0), static=True)
         stream.send_columns(f"{base}/actual", indexes=times,
                             columns=rr.LineStrips2D.columns(strips=_strips(np, X, Ya)))
         if lk.required is not None:
             Yr = display(lk.required, ref, scale)
             ys.append(Yr)
-            stream.log(f"{base}/required", rr.LineStrips2D.from_fields(
-                colors=[_ORANGE], radii=radius, labels=[f"{lk.name}: required y_r(x), {tag}"],
-                show_labels=False, draw_order=2.0), static=True)
+            if styles:
+                stream.log(f"{base}/required", rr.LineStrips2D.from_fields(
+                    colors=[_ORANGE], radii=radius, labels=[f"{lk.name}: required y_r(x), {tag}"],
+                    show_labels=False, draw_order=2.0), static=True)
             stream.send_columns(f"{base}/required", indexes=times,
                                 columns=rr.LineStrips2D.columns(strips=_strips(np, X, Yr)))
         tip_of[lk.subsystem] = (X[-1], Ya[:, -1])
@@ -337,9 +343,10 @@ def _log_robot(rr: Any, np: Any, stream: Any, result: Any, frames: Any, scale: f
             continue
         xt, yt = tip_of[s.parent]
         P = np.stack([np.full(yt.size, xt), to_screen(yt)], axis=1).astype(np.float32)
-        stream.log(f"/robot/{s.name}/actual", rr.Points2D.from_fields(
-            colors=[_BLUE], radii=rr.Radius.ui_points(5.0), labels=[f"{s.name}"], draw_order=4.0),
-            static=True)
+        if styles:
+            stream.log(f"/robot/{s.name}/actual", rr.Points2D.from_fields(
+                colors=[_BLUE], radii=rr.Radius.ui_points(5.0), labels=[f"{s.name}"], draw_order=4.0),
+                static=True)
         stream.send_columns(f"/robot/{s.name}/actual", indexes=times,
                             columns=rr.Points2D.columns(positions=P))
         if s.name == task_ee and frames.desired_tip is not None:
@@ -347,15 +354,16 @@ def _log_robot(rr: Any, np: Any, stream: Any, result: Any, frames: Any, scale: f
             ydd = display(yd[:, None], frames.reference(np.array([xd])), scale)[:, 0]
             ys.append(ydd[:, None])
             Pd = np.stack([np.full(ydd.size, xd), to_screen(ydd)], axis=1).astype(np.float32)
-            stream.log(f"/robot/{s.name}/desired", rr.Points2D.from_fields(
-                colors=[_GREEN], radii=rr.Radius.ui_points(6.0), labels=["desired tip y_d"], draw_order=5.0),
-                static=True)
+            if styles:
+                stream.log(f"/robot/{s.name}/desired", rr.Points2D.from_fields(
+                    colors=[_GREEN], radii=rr.Radius.ui_points(6.0), labels=["desired tip y_d"], draw_order=5.0),
+                    static=True)
             stream.send_columns(f"/robot/{s.name}/desired", indexes=times,
                                 columns=rr.Points2D.columns(positions=Pd))
     x_lo, x_hi = frames.x_range
     hx, hy = 0.04 * L, 0.05 * L
-    _log_joints(rr, np, stream, frames, scale, times, L, ys)
-    _log_bodies(rr, np, stream, frames, scale, times, hy, ys)
+    _log_joints(rr, np, stream, frames, scale, times, L, ys, styles)
+    _log_bodies(rr, np, stream, frames, scale, times, hy, ys, styles)
     # Bases: a box, the force as an arrow, the moment as an arc (left of the robot, or at its port when
     # the robot extends on both sides of it).
     for s in model.subsystems:
@@ -364,8 +372,9 @@ def _log_robot(rr: Any, np: Any, stream: Any, result: Any, frames: Any, scale: f
         cx = -hx if x_lo >= -1e-12 else 0.0
         cy = frames.base_y
         C = np.stack([np.full(cy.size, cx), to_screen(cy)], axis=1).astype(np.float32)
-        stream.log(f"/robot/{s.name}/body", rr.Boxes2D.from_fields(
-            half_sizes=[[hx, hy]], colors=[_GREY], radii=thin, labels=[s.name], draw_order=0.5), static=True)
+        if styles:
+            stream.log(f"/robot/{s.name}/body", rr.Boxes2D.from_fields(
+                half_sizes=[[hx, hy]], colors=[_GREY], radii=thin, labels=[s.name], draw_order=0.5), static=True)
         stream.send_columns(f"/robot/{s.name}/body", indexes=times, columns=rr.Boxes2D.columns(centers=C))
         f = _series_at(np, result, "f_B", frames.k)
         if f is not None:
@@ -373,8 +382,9 @@ def _log_robot(rr: Any, np: Any, stream: Any, result: Any, frames: Any, scale: f
             ell = 0.2 * L * (f / fmax if fmax > 0 else f * 0)
             V = np.stack([np.zeros(f.size), to_screen(ell)], axis=1).astype(np.float32)
             ys.append((cy + ell)[:, None])
-            stream.log(f"/robot/{s.name}/force", rr.Arrows2D.from_fields(
-                colors=[_RED], radii=rr.Radius.ui_points(2.5), draw_order=6.0), static=True)
+            if styles:
+                stream.log(f"/robot/{s.name}/force", rr.Arrows2D.from_fields(
+                    colors=[_RED], radii=rr.Radius.ui_points(2.5), draw_order=6.0), static=True)
             stream.send_columns(f"/robot/{s.name}/force", indexes=times, columns=rr.Arrows2D.columns(
                 origins=C, vectors=V, labels=[f"f_B = {_fmt(v)} N" for v in f]))
         m = _series_at(np, result, "m_B", frames.k)
@@ -387,23 +397,26 @@ def _log_robot(rr: Any, np: Any, stream: Any, result: Any, frames: Any, scale: f
             arc = np.empty((m.size, u.size, 2), dtype=np.float32)
             arc[:, :, 0] = cx + r * np.cos(ang)
             arc[:, :, 1] = to_screen(cy[:, None] + r * np.sin(ang))
-            stream.log(f"/robot/{s.name}/moment", rr.LineStrips2D.from_fields(
-                colors=[_PURPLE], radii=rr.Radius.ui_points(2.5), draw_order=6.0), static=True)
+            if styles:
+                stream.log(f"/robot/{s.name}/moment", rr.LineStrips2D.from_fields(
+                    colors=[_PURPLE], radii=rr.Radius.ui_points(2.5), draw_order=6.0), static=True)
             stream.send_columns(f"/robot/{s.name}/moment", indexes=times, columns=rr.LineStrips2D.columns(
                 strips=arc, labels=[f"m_B = {_fmt(v)} N m" for v in m]))
             head = arc[:, -1, :] - arc[:, -2, :]
             norm = np.linalg.norm(head, axis=1, keepdims=True)
             head = np.where(norm > 0, head / np.where(norm > 0, norm, 1) * 0.25 * r, 0).astype(np.float32)
-            stream.log(f"/robot/{s.name}/moment_head", rr.Arrows2D.from_fields(
-                colors=[_PURPLE], radii=rr.Radius.ui_points(2.5), draw_order=6.0), static=True)
+            if styles:
+                stream.log(f"/robot/{s.name}/moment_head", rr.Arrows2D.from_fields(
+                    colors=[_PURPLE], radii=rr.Radius.ui_points(2.5), draw_order=6.0), static=True)
             stream.send_columns(f"/robot/{s.name}/moment_head", indexes=times, columns=rr.Arrows2D.columns(
                 origins=arc[:, -1, :] - head, vectors=head))
     # A scale bar: a round true length, drawn magnified, at the right of the robot.
     bar = _nice_length(0.08 * L / scale)
     xb = x_hi + 0.12 * L
-    stream.log("/robot/scale_bar", rr.LineStrips2D(
-        [[[xb, 0.0], [xb, to_screen(scale * bar)]]], colors=[(0, 0, 0)], radii=rr.Radius.ui_points(2.0),
-        labels=[f"{_length_text(bar)} lateral (drawn ×{scale:g}); x at true scale"]), static=True)
+    if styles:
+        stream.log("/robot/scale_bar", rr.LineStrips2D(
+            [[[xb, 0.0], [xb, to_screen(scale * bar)]]], colors=[(0, 0, 0)], radii=rr.Radius.ui_points(2.0),
+            labels=[f"{_length_text(bar)} lateral (drawn ×{scale:g}); x at true scale"]), static=True)
     # Bounds in screen coordinates, with margins.
     finite = [np.asarray(y)[np.isfinite(y)] for y in ys]
     finite = [a for a in finite if a.size]
@@ -420,7 +433,7 @@ def _point_columns(np: Any, x: Any, y: Any) -> Any:
 
 
 def _log_joints(rr: Any, np: Any, stream: Any, frames: Any, scale: float, times: Any, L: float,
-                ys: list[Any]) -> None:
+                ys: list[Any], styles: bool = True) -> None:
     """Each revolute joint: ``/robot/<joint>/marker`` (a point at its displaced position, labelled with
     its angle q at every frame) and ``/robot/<joint>/angle`` (short tangents of its B and T sides: the
     kink between them is the relative angle, drawn ×scale like everything measured from the base frame).
@@ -436,8 +449,9 @@ def _log_joints(rr: Any, np: Any, stream: Any, frames: Any, scale: float, times:
         P = _point_columns(np, j.x, yj)
         q = j.q
         kind = "locked joint" if j.locked else "joint"
-        stream.log(f"/robot/{j.name}/marker", rr.Points2D.from_fields(
-            colors=[_BROWN], radii=rr.Radius.ui_points(4.5), show_labels=True, draw_order=4.5), static=True)
+        if styles:
+            stream.log(f"/robot/{j.name}/marker", rr.Points2D.from_fields(
+                colors=[_BROWN], radii=rr.Radius.ui_points(4.5), show_labels=True, draw_order=4.5), static=True)
         stream.send_columns(f"/robot/{j.name}/marker", indexes=times, columns=rr.Points2D.columns(
             positions=P, labels=[f"{j.name}: q = {_fmt(v)} rad" for v in q]))
         strips = np.empty((yj.size, 3, 2), dtype=np.float32)
@@ -450,15 +464,16 @@ def _log_joints(rr: Any, np: Any, stream: Any, frames: Any, scale: float, times:
             norm = np.sqrt(1.0 + sd * sd)
             strips[:, n, 0] = j.x + sign * d * ell / norm
             strips[:, n, 1] = to_screen(yj + sign * d * ell * sd / norm)
-        stream.log(f"/robot/{j.name}/angle", rr.LineStrips2D.from_fields(
-            colors=[_BROWN], radii=rr.Radius.ui_points(1.5), labels=[f"{kind} {j.name} (angle ×{scale:g})"],
-            show_labels=False, draw_order=4.4), static=True)
+        if styles:
+            stream.log(f"/robot/{j.name}/angle", rr.LineStrips2D.from_fields(
+                colors=[_BROWN], radii=rr.Radius.ui_points(1.5), labels=[f"{kind} {j.name} (angle ×{scale:g})"],
+                show_labels=False, draw_order=4.4), static=True)
         stream.send_columns(f"/robot/{j.name}/angle", indexes=times,
                             columns=rr.LineStrips2D.columns(strips=strips))
 
 
 def _log_bodies(rr: Any, np: Any, stream: Any, frames: Any, scale: float, times: Any, hy: float,
-                ys: list[Any]) -> None:
+                ys: list[Any], styles: bool = True) -> None:
     """Each rigid body: ``/robot/<body>/body`` (a box over its extent, centred on its displaced centre
     line; boxes cannot turn) and ``/robot/<body>/axis`` (its centre line from end to end, turned by its
     rotation theta_B, drawn ×scale)."""
@@ -470,15 +485,17 @@ def _log_bodies(rr: Any, np: Any, stream: Any, frames: Any, scale: float, times:
         ys.append(Y)
         C = _point_columns(np, b.x_center, Y[:, 1])
         half = [max(0.5 * (b.hi - b.lo), 0.5 * hy), 0.6 * hy]
-        stream.log(f"/robot/{b.name}/body", rr.Boxes2D.from_fields(
-            half_sizes=[half], colors=[_PURPLE], radii=rr.Radius.ui_points(1.5), show_labels=False,
-            draw_order=2.5), static=True)
+        if styles:
+            stream.log(f"/robot/{b.name}/body", rr.Boxes2D.from_fields(
+                half_sizes=[half], colors=[_PURPLE], radii=rr.Radius.ui_points(1.5), show_labels=False,
+                draw_order=2.5), static=True)
         stream.send_columns(f"/robot/{b.name}/body", indexes=times, columns=rr.Boxes2D.columns(
             centers=C, labels=[f"{b.name}: w = {_fmt(w)} m, theta = {_fmt(t)} rad"
                                for w, t in zip(b.w, b.theta)]))
-        stream.log(f"/robot/{b.name}/axis", rr.LineStrips2D.from_fields(
-            colors=[_PURPLE], radii=rr.Radius.ui_points(2.0), labels=[f"{b.name} (rotation ×{scale:g})"],
-            show_labels=False, draw_order=2.6), static=True)
+        if styles:
+            stream.log(f"/robot/{b.name}/axis", rr.LineStrips2D.from_fields(
+                colors=[_PURPLE], radii=rr.Radius.ui_points(2.0), labels=[f"{b.name} (rotation ×{scale:g})"],
+                show_labels=False, draw_order=2.6), static=True)
         stream.send_columns(f"/robot/{b.name}/axis", indexes=times,
                             columns=rr.LineStrips2D.columns(strips=_strips(np, X[[0, 2]], Y[:, [0, 2]])))
 
@@ -564,11 +581,11 @@ def _series_groups(model: Any, frames: Any, names: list[str]) -> list[tuple[str,
     return groups
 
 
-def _log_series(rr: Any, np: Any, stream: Any, result: Any, frames: Any = None, *, k0: int = 0
-                ) -> dict[str, list[str]]:
+def _log_series(rr: Any, np: Any, stream: Any, result: Any, frames: Any = None, *, k0: int = 0,
+                styles: bool = True) -> dict[str, list[str]]:
     """Every series at every step (one ``send_columns`` each); returns {plot title: [entity paths]}.
 
-    ``result`` may be a block of a run starting at step ``k0``."""
+    ``result`` may be a block of a run starting at step ``k0``; ``styles=False``: no static styles."""
     n = int(np.asarray(result.t).size)
     times = _time_columns(rr, np, result.t, np.arange(k0, k0 + n, dtype=np.int64))
     names = list(result.series)
@@ -583,7 +600,8 @@ def _log_series(rr: Any, np: Any, stream: Any, result: Any, frames: Any = None, 
             color = _PALETTE[owners.index(name.rsplit(".", 1)[0]) % len(_PALETTE)]
         else:
             color = _COLORS.get(short, _GREY)
-        stream.log(path, rr.SeriesLines(names=[label], colors=[color], widths=[1.5]), static=True)
+        if styles:
+            stream.log(path, rr.SeriesLines(names=[label], colors=[color], widths=[1.5]), static=True)
         stream.send_columns(path, indexes=times,
                             columns=rr.Scalars.columns(scalars=np.asarray(values, dtype=np.float64)))
         paths[name] = path
