@@ -17,9 +17,9 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from test_rerun import _chunks, _static, _temporal  # the readers of the after-the-run tests
 
 import vdcgraph
-from test_rerun import _chunks, _static, _temporal  # the readers of the after-the-run tests
 from vdcgraph.viz import rerun_log
 from vdcgraph.viz.shapes import undo_display
 
@@ -101,6 +101,69 @@ def test_python_stream_has_the_blueprint(live):
 
     bps = RrdReader(live[1]).blueprints()
     assert len(bps) == 1
+
+
+def _flows_against_the_audit(path: Path, model, duration: float) -> dict[str, float]:
+    """{audit series name: largest |streamed - audit| at the streamed steps} of every p.* and nu.*
+    that the recording holds; ``"scale"``: the largest |p| of the audit's flows, ``"nu_scale"``: the
+    largest nu."""
+    from vdcgraph.analysis.audit import audit
+
+    rep = audit(model, duration, mesh_study=False)
+    out: dict[str, float] = {}
+    for name, full in rep.series.items():
+        kind, _, key = name.partition(".")
+        if kind not in ("p", "nu") or np.ndim(full) != 1:
+            continue
+        path_ = ("/series/power/" if kind == "p" else "/series/nu/") + key.replace(".", "/")
+        if path_ not in {c.entity_path for c in _chunks(path, path_)}:
+            continue
+        step, values = _temporal(path, path_, "Scalars:scalars")
+        got = np.array([v[0] for v in values])
+        want = np.asarray(full)[step - 1]  # the audit's samples start at step 1
+        ok = np.isfinite(want)
+        assert ok.sum() >= 0.9 * step.size and step.size >= 0.9 * duration * 60, name
+        out[name] = float(np.abs(got[ok] - want[ok]).max())
+        which = "scale" if kind == "p" else "nu_scale"
+        out[which] = max(out.get(which, 0.0), float(np.nanmax(np.abs(full))))
+    return out
+
+
+def test_graph_robot_cut_flows_and_nu_equal_the_audit(tmp_path):
+    import rerun as rr
+
+    model = vdcgraph.load_robot(ROBOTS / "two_link_arm.yaml")
+    path = tmp_path / "arm.rrd"
+    stream = rr.RecordingStream("vdcgraph", make_default=False, make_thread_default=False)
+    stream.save(str(path))
+    vdcgraph.simulate(model, duration=1.0, rerun=stream)
+    stream.disconnect()
+    err = _flows_against_the_audit(path, model, 1.0)
+    scale, nu_scale = err.pop("scale"), err.pop("nu_scale")
+    assert scale > 0 and nu_scale > 0
+    cuts = [n for n in err if n.startswith("p.")]
+    assert {"p.base.T", "p.link1.B", "p.link1.T", "p.joint.B", "p.joint.T", "p.link2.B", "p.tip.B"} <= set(cuts)
+    assert {"nu.link1", "nu.link2"} <= set(err)
+    for name in cuts:  # the same products of the same samples: to round-off of the cuts' power scale
+        assert err[name] <= 1e-9 * scale, (name, err[name], scale)
+    for name in ("nu.link1", "nu.link2"):  # stored energies, to round-off of their own size
+        assert err[name] <= 1e-9 * nu_scale, (name, err[name], nu_scale)
+
+
+def test_single_link_flows_equal_the_audit(live):
+    """The single-link audit's flow of step k is its exact integral over [t_k, t_k+1]; its interior
+    terms take second differences of the required field against the mesh's omega^2 (up to 1e12 s^-2):
+    round-off of 1e-7 of a flow, which the audit itself shows when run on fewer samples (the BLAS kernels
+    change with the arrays' sizes). Hence 1e-6 of each flow's peak here, 1e-9 for the outer ports."""
+    result, path = live
+    err = _flows_against_the_audit(path, result.model, 2.0)
+    scale, nu_scale = err.pop("scale"), err.pop("nu_scale")
+    assert {"p.base.T", "p.link.B", "p.link.T", "p.tip.B", "nu.link"} <= set(err)
+    for name in ("p.base.T", "p.tip.B"):
+        assert err[name] <= 1e-9 * scale, (name, err[name], scale)
+    for name in ("p.link.B", "p.link.T"):
+        assert err[name] <= 1e-6 * scale, (name, err[name], scale)
+    assert err["nu.link"] <= 1e-9 * nu_scale
 
 
 def test_plain_simulate_imports_no_rerun():
@@ -188,7 +251,7 @@ def test_connect_streams_to_a_grpc_sink_while_the_run_goes(tmp_path):
             alive = run.poll() is None
             seen = _max_step(sink_file, "/robot/link/actual")
         finally:
-            out, err = run.communicate(timeout=120)
+            _, err = run.communicate(timeout=120)
         assert run.returncode == 0, err
         assert arrived and alive, "no /robot data reached the sink before the run ended"
         assert 0 <= seen < 5000  # part of the run, while it was going

@@ -43,7 +43,11 @@ import numpy as np
 from vdcgraph.analysis.audit_flows import AuditRecorder, Flows, compute_flows
 from vdcgraph.errors import ConfigError
 
-__all__ = ["TOLERANCES", "AuditReport", "Check", "audit", "audit_run_dir", "run_cli"]
+__all__ = ["SINGLE_LINK_FLOWS", "TOLERANCES", "AuditReport", "Check", "audit", "audit_run_dir", "run_cli",
+           "uses_graph_audit"]
+
+#: The ports and terms whose flows the single-link audit reports as ``p.<name>`` (interval means [W]).
+SINGLE_LINK_FLOWS = ("base.T", "link.B", "link.T", "tip.B", "link.damping", "link.interior", "link.truncation")
 
 #: Tolerances of the checks (relative; see each check's reason for what it is relative to).
 TOLERANCES: dict[str, dict[str, float]] = {
@@ -191,20 +195,30 @@ def _check_audit_size(model: Any, T: float) -> None:
                           "take; audit a shorter run (--duration)")
 
 
+def uses_graph_audit(model: Any, plant: Any, controller: Any) -> bool:
+    """Whether a run is audited by the graph audit (:mod:`.audit_graph`) or the single-link one.
+
+    One flexible link on a free base (the seed paper's robot) keeps its dedicated audit for now: the graph
+    audit compares the end effector's unfiltered (49)-(50) with the jet-filtered tip wrench the series
+    field takes and fails System II's tip cut at 12 % where the dedicated audit warns (issue 16 to settle).
+    Every other robot of the graph solver goes through the graph audit.
+    """
+    from vdcgraph.analysis.audit_graph import is_graph_controller
+
+    return not (len(plant.assembly.links) == 1 and len(model.subsystems) == 3
+                and plant.assembly.input_names == ("f_B", "m_B")) and is_graph_controller(controller)
+
+
 def record(model: Any, duration: float | None = None, *, controller: Any = None, plant: Any = None
            ) -> tuple[Any, Flows]:
     """Simulate with the audit's recorder and compute the flows: ``(result, flows)``."""
-    from vdcgraph.analysis.audit_graph import GraphRecorder, compute_graph_flows, is_graph_controller
+    from vdcgraph.analysis.audit_graph import GraphRecorder, compute_graph_flows
     from vdcgraph.simulation import simulate
 
     T = float(model.simulation.duration if duration is None else duration)
     _check_audit_size(model, T)
     P, C = _prepare(model, controller, plant)
-    # One flexible link on a free base (the seed paper's robot) keeps its dedicated audit for now: the graph
-    # audit compares the end effector's unfiltered (49)-(50) with the jet-filtered tip wrench the series
-    # field takes and fails System II's tip cut at 12 % where the dedicated audit warns (issue 16 to settle).
-    graph = not (len(P.assembly.links) == 1 and len(model.subsystems) == 3
-                 and P.assembly.input_names == ("f_B", "m_B")) and is_graph_controller(C)
+    graph = uses_graph_audit(model, P, C)
     try:
         rec = GraphRecorder(model, P, C, T) if graph else AuditRecorder(model, P, C, T)
     except NotImplementedError as exc:
@@ -467,7 +481,7 @@ def evaluate(f: Flows) -> tuple[list[Check], dict[str, np.ndarray], dict[str, fl
 
     series = {"t": t, "nu.link": nu - nu_ee, "nu.tip": nu_ee, "nu.link.truncated": f.nu_truncated, "budget.link.residual": res,
               "budget.link.rhs": _cum(rhs), "budget.link.interior": res_int, "budget.link.truncation": res_tr}
-    for k in ("base.T", "link.B", "link.T", "tip.B", "link.damping", "link.interior", "link.truncation"):
+    for k in SINGLE_LINK_FLOWS:
         series[f"p.{k}"] = np.concatenate([W[k], [np.nan]]) / f.dt
         series[f"W.{k}"] = _cum(W[k])
     return checks, series, numbers

@@ -100,9 +100,24 @@ class LiveLogger:
         self._sx: list[np.ndarray] = []
         self._ss: list[np.ndarray] = []
         self._wall_next = time.perf_counter() + self.block_wall
+        self.flow_note = ""
+        try:
+            from vdcgraph.analysis.audit_live import SampledFlows
+
+            self._flows: Any = SampledFlows(run.model, run.plant, run.controller, run.ref, self.every)
+        except NotImplementedError as exc:
+            self._flows = None
+            self.flow_note = f"no power flows: {exc}"
+        self._flow_paths: list[str] = []
+        self._flow_next = 0.0  # wall clock before which no flows are computed (throttle)
 
     def __call__(self, k: int, x: np.ndarray, s: np.ndarray, y: np.ndarray, u: np.ndarray) -> None:
-        if k % self.every:
+        r = k % self.every
+        if 2 < r < self.every - 1:  # most steps: nothing to keep
+            return
+        if self._flows is not None:  # the audit's rows around a shape step (k - 1 .. k + 2)
+            self._flows.record(k, x, s, u)
+        if r:
             return
         self._sk.append(k)
         self._sx.append(x.copy())
@@ -119,7 +134,7 @@ class LiveLogger:
         if self.blocks:
             from vdcgraph.viz.rerun_log import _log_static
 
-            frames = _Count(self.frames)
+            frames = _Count(self.frames, [self.flow_note] if self.flow_note else [])
             _log_static(self.rr, self.stream, result, frames, self.scale or 1.0, self.rate_hz)
 
     # -------------------------------------------------------------------------------- blocks
@@ -155,7 +170,13 @@ class LiveLogger:
         bounds = rl._log_robot(rr, np, self.stream, part, frames, float(self.scale), k0=k0, peaks=self._peaks,
                                styles=first)
         plots = rl._log_series(rr, np, self.stream, part, frames, k0=k0, styles=first)
+        self._log_flows(k1, first, final)
+        if first and self._flow_paths:
+            plots["Cut power flows [W]"] = [p for p in self._flow_paths if p.startswith("/series/power/")]
+            plots["Stored energies nu [J]"] = [p for p in self._flow_paths if p.startswith("/series/nu/")]
         if first:
+            if self.flow_note:
+                frames.notes.append(self.flow_note)
             rl._log_static(rr, self.stream, part, frames, float(self.scale), self.rate_hz)
             self.stream.send_blueprint(rl._blueprint(run.model, float(self.scale), bounds, plots),
                                        make_active=True, make_default=True)
@@ -165,10 +186,39 @@ class LiveLogger:
         self.frames += int(frames.k.size)
 
 
+    def _log_flows(self, k_end: int, styles: bool, final: bool) -> None:
+        """The audit's p and nu at the shape steps whose windows the logs now hold (their own timelines'
+        rows: shape steps only).
+
+        The graph audit's interval machinery costs a fixed time per call (matrix exponentials of every
+        mode), so the flows are computed at most once per four times that cost: at most a fifth of the
+        wall time, the rows waiting in between (the flows then lag the shapes a little)."""
+        if self._flows is None or not (final or styles or time.perf_counter() >= self._flow_next):
+            return
+        rr = self.rr
+        t0 = time.perf_counter()
+        ks, values = self._flows.compute(k_end, self.run.series)
+        self._flow_next = time.perf_counter() + 4.0 * (time.perf_counter() - t0)
+        if not ks.size:
+            return
+        from vdcgraph.viz.rerun_log import _PALETTE, _time_columns
+
+        times = _time_columns(rr, np, ks * float(self.run.model.simulation.dt), ks)
+        for i, (name, v) in enumerate(values.items()):
+            kind, _, key = name.partition(".")
+            path = ("/series/power/" if kind == "p" else "/series/nu/") + key.replace(".", "/")
+            if styles:
+                label = f"p {key} = (V_r - V).(F_r - F) [W]" if kind == "p" else f"nu {key} [J]"
+                self.stream.log(path, rr.SeriesLines(names=[label], colors=[_PALETTE[i % len(_PALETTE)]],
+                                                     widths=[1.5]), static=True)
+                self._flow_paths.append(path)
+            self.stream.send_columns(path, indexes=times, columns=rr.Scalars.columns(scalars=v))
+
+
 class _Count:
     """What :func:`~vdcgraph.viz.rerun_log._log_static` reads of the frames for the notes of a streamed run."""
 
-    def __init__(self, n: int) -> None:
+    def __init__(self, n: int, notes: list[str]) -> None:
         self.k = np.zeros(n, dtype=np.int64)
         self.source = "snapshots (streamed during the run)"
-        self.notes: list[str] = []
+        self.notes = notes

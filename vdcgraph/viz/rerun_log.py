@@ -3,6 +3,10 @@
 Nothing here imports ``rerun`` at module level: the command line can add the flags
 (:func:`add_arguments`) and skip everything when no flag is given.
 
+While a run is computed, ``simulate(model, rerun=stream)`` streams it (block by block, the same entities
+as below: :mod:`vdcgraph.viz.rerun_live`); that is what the command line's flags do. A finished run is
+logged with :func:`log_run`.
+
 From Python, always with an explicit stream (no global recording)::
 
     import rerun as rr, vdcgraph
@@ -301,9 +305,8 @@ def _log_robot(rr: Any, np: Any, stream: Any, result: Any, frames: Any, scale: f
                    static=True)
     for s in model.subsystems:
         values = _params_values(s.params)
-        if values:
-            if styles:
-                stream.log(f"/robot/{s.name}", rr.AnyValues(type=s.type, **values), static=True)
+        if values and styles:
+            stream.log(f"/robot/{s.name}", rr.AnyValues(type=s.type, **values), static=True)
     tip_of: dict[int, tuple[Any, Any]] = {}
     for lk in frames.links:
         X = lk.X
