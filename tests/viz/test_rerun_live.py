@@ -136,7 +136,9 @@ def test_graph_robot_cut_flows_and_nu_equal_the_audit(tmp_path):
     path = tmp_path / "arm.rrd"
     stream = rr.RecordingStream("vdcgraph", make_default=False, make_thread_default=False)
     stream.save(str(path))
-    vdcgraph.simulate(model, duration=1.0, rerun=stream)
+    from vdcgraph.viz.rerun_live import LiveLogger
+
+    vdcgraph.simulate(model, duration=1.0, rerun=LiveLogger(stream, flows=True))  # opt-in for a graph robot
     stream.disconnect()
     err = _flows_against_the_audit(path, model, 1.0)
     scale, nu_scale = err.pop("scale"), err.pop("nu_scale")

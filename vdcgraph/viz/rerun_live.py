@@ -61,6 +61,11 @@ class LiveLogger:
         Longest block [s of wall time]. Blocks end at a shape step, when either limit is reached.
     deflection_scale : float, optional
         Magnification of lateral deviations from the base frame; default: chosen from the first block.
+    flows : bool, optional
+        Stream the audit's cut power flows p and stored energies nu at the shape steps. Default: for a
+        single link on a free base (its audit is vectorized: milliseconds per block); for other robots
+        only when asked, since the graph audit's interval machinery costs a fixed 0.5-5 s per call here
+        (matrix exponentials of every mode), and they are then computed at most a fifth of the time.
 
     Usage: ``simulate(model, rerun=LiveLogger(stream, rate_hz=30))`` or simply ``simulate(model,
     rerun=stream)``. ``simulate`` calls :meth:`start` before its loop, the logger every step and
@@ -68,7 +73,8 @@ class LiveLogger:
     """
 
     def __init__(self, stream: Any, *, rate_hz: float = DEFAULT_RATE_HZ, block: float = DEFAULT_BLOCK,
-                 block_wall: float = DEFAULT_BLOCK_WALL, deflection_scale: float | None = None) -> None:
+                 block_wall: float = DEFAULT_BLOCK_WALL, deflection_scale: float | None = None,
+                 flows: bool | None = None) -> None:
         import rerun as rr
 
         if not (block > 0 and math.isfinite(block)):
@@ -80,6 +86,7 @@ class LiveLogger:
         self.rate_hz = float(rate_hz)
         self.block = float(block)
         self.block_wall = float(block_wall)
+        self.want_flows = flows
         self.scale = deflection_scale
         self.run: Any = None
         self.blocks = 0  # blocks logged so far
@@ -104,7 +111,13 @@ class LiveLogger:
         try:
             from vdcgraph.analysis.audit_live import SampledFlows
 
-            self._flows: Any = SampledFlows(run.model, run.plant, run.controller, run.ref, self.every)
+            self._flows: Any = None
+            if self.want_flows is not False:
+                self._flows = SampledFlows(run.model, run.plant, run.controller, run.ref, self.every)
+            if self._flows is not None and self._flows.graph and not self.want_flows:
+                self._flows = None
+                self.flow_note = ("no power flows streamed: the graph audit costs seconds per block "
+                                  "(LiveLogger(stream, flows=True) or --rerun-flows streams them)")
         except NotImplementedError as exc:
             self._flows = None
             self.flow_note = f"no power flows: {exc}"

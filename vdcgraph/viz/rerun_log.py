@@ -905,6 +905,9 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     g.add_argument("--rerun-rate", metavar="HZ", type=_positive_float, default=DEFAULT_RATE_HZ,
                    help="beam shapes per second of simulated time (default %(default)g); scalars are logged "
                         "at every step")
+    g.add_argument("--rerun-flows", action="store_true",
+                   help="also stream the audit's cut power flows p and nu of a multi-link robot (slow: the "
+                        "graph audit costs seconds per block); a single link on a free base always has them")
     g.add_argument("--rerun-deflection-scale", metavar="S", type=_positive_float, default=None,
                    help="magnify lateral deflections S times (default: the largest about 10%% of the length)")
 
@@ -942,7 +945,8 @@ def live_from_args(args: argparse.Namespace, name: str, *, out: Any = None) -> t
                                  connect=args.rerun_connect, name=name, out=out)
     try:
         live = LiveLogger(stream, rate_hz=args.rerun_rate,
-                          deflection_scale=getattr(args, "rerun_deflection_scale", None))
+                          deflection_scale=getattr(args, "rerun_deflection_scale", None),
+                          flows=True if getattr(args, "rerun_flows", False) else None)
     except BaseException:
         finish.close()
         raise
