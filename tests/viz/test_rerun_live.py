@@ -168,6 +168,21 @@ def test_single_link_flows_equal_the_audit(live):
     assert err["nu.link"] <= 1e-9 * nu_scale
 
 
+def test_large_motion_run_is_drawn_at_the_end(tmp_path):
+    import rerun as rr
+
+    model = vdcgraph.load_robot(ROBOTS / "pivot_large_openloop.yaml")
+    path = tmp_path / "large.rrd"
+    stream = rr.RecordingStream("vdcgraph", make_default=False, make_thread_default=False)
+    stream.save(str(path))
+    result = vdcgraph.simulate(model, duration=0.3, rerun=stream)
+    stream.disconnect()
+    link = model.of_type("flexible_link")[0].name
+    step, _ = _temporal(path, f"/robot/{link}/shape", "LineStrips2D:strips")
+    assert step[0] == 0 and step[-1] >= result.t.size - 1 - rerun_log.snapshot_every(model.simulation.dt)
+    assert _static(path, "/robot", "plant_model") == "large_motion"
+
+
 def test_plain_simulate_imports_no_rerun():
     code = ("import sys, vdcgraph; m = vdcgraph.load_robot('paper_system1'); "
             "vdcgraph.simulate(m, duration=0.05); vdcgraph.simulate(m, duration=0.05, realtime=50.0); "

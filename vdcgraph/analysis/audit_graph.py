@@ -40,7 +40,6 @@ from typing import Any
 
 import numpy as np
 import scipy.linalg
-import scipy.signal
 from numpy.typing import NDArray
 
 __all__ = ["GraphFlows", "GraphRecorder", "compute_graph_flows", "is_graph_controller", "solver_rows"]
@@ -57,6 +56,8 @@ def _lowpass_cascade(e: Array, pole: float | None, order: int) -> Array:
     over a whole signal, as the controller applied it sample by sample."""
     if pole is None:
         return e
+    import scipy.signal  # here: importing it costs a second, and a live viewer needs only the flows
+
     for _ in range(order):
         e = scipy.signal.lfilter([1.0 - pole], [1.0, -pole], e)
     return e

@@ -18,6 +18,9 @@ What is decided at the first block (and then kept, since logged points cannot be
 
 The base force and moment glyphs are drawn relative to the largest value seen so far.
 
+A large-motion run (``plant: {model: large_motion}``) is not streamed yet: the logger keeps its snapshots
+and draws it at the end (:mod:`vdcgraph.viz.large_motion_view`), as ``log_run`` would.
+
 Nothing here imports ``rerun`` at module level; the logger imports it when it is made.
 """
 
@@ -108,10 +111,16 @@ class LiveLogger:
         self._ss: list[np.ndarray] = []
         self._wall_next = time.perf_counter() + self.block_wall
         self.flow_note = ""
+        self._flows: Any = None
+        self._flow_paths: list[str] = []
+        self._flow_next = 0.0  # wall clock before which no flows are computed (throttle)
+        # The large-motion view draws the true geometry from whole-run snapshots: logged at the end.
+        self.after_the_run = getattr(run.model.plant, "model", "small_motion") == "large_motion"
+        if self.after_the_run:
+            return
         try:
             from vdcgraph.analysis.audit_live import SampledFlows
 
-            self._flows: Any = None
             if self.want_flows is not False:
                 self._flows = SampledFlows(run.model, run.plant, run.controller, run.ref, self.every)
             if self._flows is not None and self._flows.graph and not self.want_flows:
@@ -121,8 +130,6 @@ class LiveLogger:
         except NotImplementedError as exc:
             self._flows = None
             self.flow_note = f"no power flows: {exc}"
-        self._flow_paths: list[str] = []
-        self._flow_next = 0.0  # wall clock before which no flows are computed (throttle)
 
     def __call__(self, k: int, x: np.ndarray, s: np.ndarray, y: np.ndarray, u: np.ndarray) -> None:
         r = k % self.every
@@ -135,6 +142,8 @@ class LiveLogger:
         self._sk.append(k)
         self._sx.append(x.copy())
         self._ss.append(s.copy())
+        if self.after_the_run:
+            return
         # A clock read per shape step (not per step) keeps slow and paced runs' blocks short.
         if k >= self._next or time.perf_counter() >= self._wall_next:
             self._log_block(k + 1, final=False)
@@ -142,6 +151,17 @@ class LiveLogger:
     def finish(self, result: Any) -> None:
         """Called by ``simulate`` with the result: logs the last block and the summary."""
         if self.run is None:
+            return
+        if self.after_the_run:
+            import dataclasses
+
+            from vdcgraph.viz.rerun_log import log_run
+
+            n = sum(1 for k in self._sk if k < result.t.size)
+            snaps = {"k": np.asarray(self._sk[:n], dtype=np.int64), "x": np.array(self._sx[:n]),
+                     "s": np.array(self._ss[:n])} if n else {}
+            log_run(dataclasses.replace(result, snapshots=snaps), self.stream, rate_hz=self.rate_hz,
+                    deflection_scale=self.scale)
             return
         self._log_block(int(result.t.size), final=True)
         if self.blocks:
