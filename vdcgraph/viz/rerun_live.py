@@ -34,7 +34,7 @@ import numpy as np
 
 from vdcgraph.viz.rerun_log import DEFAULT_RATE_HZ, snapshot_every
 
-__all__ = ["DEFAULT_BLOCK", "DEFAULT_BLOCK_WALL", "SCALE_WAIT", "LiveLogger"]
+__all__ = ["DEFAULT_BLOCK", "DEFAULT_BLOCK_WALL", "FLOW_RATE_HZ", "SCALE_WAIT", "LiveLogger"]
 
 DEFAULT_BLOCK = 1.0
 """Longest block [s of simulated time]: a fast run is logged in blocks of this length (each block costs
@@ -43,6 +43,10 @@ a ``send_columns`` per entity, so fewer blocks cost less)."""
 DEFAULT_BLOCK_WALL = 0.25
 """Longest block [s of wall time]: a slow or paced run is logged at least this often, so that a viewer
 follows it within a fraction of a second."""
+
+FLOW_RATE_HZ = 20.0
+"""Power flows per second of simulated time [Hz] (every few shape steps: each costs the audit's work on
+four samples)."""
 
 SCALE_WAIT = 2.0
 """Simulated seconds the first block may be held back while the robot has not deflected yet."""
@@ -64,11 +68,13 @@ class LiveLogger:
         Longest block [s of wall time]. Blocks end at a shape step, when either limit is reached.
     deflection_scale : float, optional
         Magnification of lateral deviations from the base frame; default: chosen from the first block.
+    flow_rate_hz : float
+        Power flows per second of simulated time [Hz], at shape steps (at most ``rate_hz``).
     flows : bool, optional
-        Stream the audit's cut power flows p and stored energies nu at the shape steps. Default: for a
+        Stream the audit's cut power flows p and stored energies nu at shape steps. Default: for a
         single link on a free base (its audit is vectorized: milliseconds per block); for other robots
         only when asked, since the graph audit's interval machinery costs a fixed 0.5-5 s per call here
-        (matrix exponentials of every mode), and they are then computed at most a fifth of the time.
+        (matrix exponentials of every mode), and they are then computed at most a tenth of the time.
 
     Usage: ``simulate(model, rerun=LiveLogger(stream, rate_hz=30))`` or simply ``simulate(model,
     rerun=stream)``. ``simulate`` calls :meth:`start` before its loop, the logger every step and
@@ -77,7 +83,7 @@ class LiveLogger:
 
     def __init__(self, stream: Any, *, rate_hz: float = DEFAULT_RATE_HZ, block: float = DEFAULT_BLOCK,
                  block_wall: float = DEFAULT_BLOCK_WALL, deflection_scale: float | None = None,
-                 flows: bool | None = None) -> None:
+                 flows: bool | None = None, flow_rate_hz: float = FLOW_RATE_HZ) -> None:
         import rerun as rr
 
         if not (block > 0 and math.isfinite(block)):
@@ -90,6 +96,9 @@ class LiveLogger:
         self.block = float(block)
         self.block_wall = float(block_wall)
         self.want_flows = flows
+        if not (flow_rate_hz > 0 and math.isfinite(flow_rate_hz)):
+            raise ValueError(f"flow_rate_hz must be a positive number (got {flow_rate_hz})")
+        self.flow_rate_hz = float(flow_rate_hz)
         self.scale = deflection_scale
         self.run: Any = None
         self.blocks = 0  # blocks logged so far
@@ -122,7 +131,8 @@ class LiveLogger:
             from vdcgraph.analysis.audit_live import SampledFlows
 
             if self.want_flows is not False:
-                self._flows = SampledFlows(run.model, run.plant, run.controller, run.ref, self.every)
+                thin = max(1, round(self.rate_hz / self.flow_rate_hz))  # every thin-th shape step
+                self._flows = SampledFlows(run.model, run.plant, run.controller, run.ref, self.every * thin)
             if self._flows is not None and self._flows.graph and not self.want_flows:
                 self._flows = None
                 self.flow_note = ("no power flows streamed: the graph audit costs seconds per block "
@@ -135,7 +145,7 @@ class LiveLogger:
         r = k % self.every
         if 2 < r < self.every - 1:  # most steps: nothing to keep
             return
-        if self._flows is not None:  # the audit's rows around a shape step (k - 1 .. k + 2)
+        if self._flows is not None and self._flows.wants(k):  # the audit's rows around a flow step
             self._flows.record(k, x, s, u)
         if r:
             return
@@ -223,15 +233,16 @@ class LiveLogger:
         """The audit's p and nu at the shape steps whose windows the logs now hold (their own timelines'
         rows: shape steps only).
 
-        The graph audit's interval machinery costs a fixed time per call (matrix exponentials of every
-        mode), so the flows are computed at most once per four times that cost: at most a fifth of the
-        wall time, the rows waiting in between (the flows then lag the shapes a little)."""
+        Each call of the audit costs a fixed time (the mesh's modes; for the graph audit the matrix
+        exponentials of every mode), so the flows are computed at most once per ten times the last
+        call's cost: at most a tenth of the wall time, the rows waiting in between (the flows then lag
+        the shapes a little)."""
         if self._flows is None or not (final or styles or time.perf_counter() >= self._flow_next):
             return
         rr = self.rr
         t0 = time.perf_counter()
         ks, values = self._flows.compute(k_end, self.run.series)
-        self._flow_next = time.perf_counter() + 4.0 * (time.perf_counter() - t0)
+        self._flow_next = time.perf_counter() + 9.0 * (time.perf_counter() - t0)
         if not ks.size:
             return
         from vdcgraph.viz.rerun_log import _PALETTE, _time_columns
