@@ -1,10 +1,13 @@
 """Streaming a run into Rerun while it is computed (``simulate(..., rerun=stream)``, ``simulate --rerun*``).
 
 A :class:`LiveLogger` is a ``simulate`` observer. Per step it does almost nothing: at the shape rate
-(default 60 Hz of simulated time) it copies the plant and controller states, and once per *block* (at
-most 1 s of simulated time or 0.25 s of wall time, whichever comes first) it logs the block: the shapes of every link, joint, rigid body, end
+(default 60 Hz of simulated time) it copies the plant and controller states, around every flow step
+(20 Hz) it keeps the audit's rows, and once per *block* (at most 1 s of simulated time or 0.25 s of
+wall time, whichever comes first) it logs the block: the shapes of every link, joint, rigid body, end
 effector and base (the same entities and drawings as :func:`vdcgraph.viz.rerun_log.log_run`, one
-``send_columns`` per entity and block) and every scalar of the block (one ``send_columns`` per series).
+``send_columns`` per entity and block), every scalar of the block (one ``send_columns`` per series) and
+the audit's cut power flows p and stored energies nu (:mod:`vdcgraph.analysis.audit_live`) under
+``/series/power/<subsystem>/<port>`` and ``/series/nu/<subsystem>``.
 Sinks write as data arrives, so a ``.rrd`` file holds every block logged so far: a run stopped by Ctrl-C
 or by a divergence leaves a valid recording up to that point, with the blueprint (sent with the first
 block). At the end of the run the last, partial block is logged and the notes get the run's summary.
