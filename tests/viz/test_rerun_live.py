@@ -323,3 +323,23 @@ def test_sigint_half_way_keeps_the_run_so_far_in_out(interrupted):
     last = int(_steps(rrd, "/series/tip_error").max())
     data = np.genfromtxt(out / "timeseries.csv", delimiter=",", names=True)
     assert last + 1 <= data.size < 6001, err  # at least what the recording holds, not the whole run
+
+
+def test_diverged_run_leaves_its_recording_up_to_the_blow_up(tmp_path, capsys):
+    import json
+
+    from rerun.chunk import RrdReader
+
+    from vdcgraph.cli import main
+
+    rrd, out = tmp_path / "run.rrd", tmp_path / "out"
+    # The printed law on the converged plant diverges (tests/test_cli_simulate.py).
+    status = main(["simulate", "paper_system1", "--plant-modes", "all", "--quiet", "--out", str(out),
+                   "--rerun", str(rrd)])
+    assert status == 3, capsys.readouterr().err
+    steps = json.loads((out / "summary.json").read_text())["steps"]
+    step = _steps(rrd, "/series/tip_error")
+    np.testing.assert_array_equal(np.sort(step), np.arange(steps))  # every step kept, none after
+    assert len(RrdReader(rrd).blueprints()) == 1
+    shapes = _temporal(rrd, "/robot/link/actual", "LineStrips2D:strips")[0]
+    assert shapes.size and shapes.max() < steps
