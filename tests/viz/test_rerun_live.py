@@ -123,7 +123,7 @@ def _flows_against_the_audit(path: Path, model, duration: float) -> dict[str, fl
         got = np.array([v[0] for v in values])
         want = np.asarray(full)[step - 1]  # the audit's samples start at step 1
         ok = np.isfinite(want)
-        assert ok.sum() >= 0.9 * step.size and step.size >= 0.9 * duration * 20, name  # at 20 Hz
+        assert ok.sum() >= 0.9 * step.size and step.size >= 0.9 * duration * 10, name  # at 10 Hz
         out[name] = float(np.abs(got[ok] - want[ok]).max())
         which = "scale" if kind == "p" else "nu_scale"
         out[which] = max(out.get(which, 0.0), float(np.nanmax(np.abs(full))))

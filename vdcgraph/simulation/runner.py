@@ -65,10 +65,11 @@ def simulate(
         Ignore ``model.sensors`` (no noise, no quantization). With noisy sensors, ``simulate`` also runs
         this noise-free twin and reports the command noise (RMS of f_B, m_B about it) in the summary.
     rerun : rerun.RecordingStream or vdcgraph.viz.rerun_live.LiveLogger, optional
-        Stream the run into this recording while it is computed: beam shapes at 60 Hz of simulated time
-        and every scalar, in blocks of at most 1 s of simulated time or 0.25 s of wall time (a
-        ``LiveLogger`` sets the rate, the blocks and the deflection scale). The stream's sinks stay the caller's; nothing of rerun is imported
-        without it.
+        Stream the run into this recording while it is computed: beam shapes at 60 Hz of simulated time,
+        every scalar, and (a single link on a free base) the audit's cut power flows and nu at 10 Hz, in
+        blocks of 0.25 s of wall time (at most 5 s of simulated time). A ``LiveLogger`` sets the rates,
+        the blocks, the flows and the deflection scale. The stream's sinks stay the caller's; nothing of
+        rerun is imported without it.
     realtime : float, optional
         Pace the loop so that simulated time advances at ``realtime`` x wall time (1: true speed);
         default: as fast as possible.

@@ -2,8 +2,8 @@
 
 A :class:`LiveLogger` is a ``simulate`` observer. Per step it does almost nothing: at the shape rate
 (default 60 Hz of simulated time) it copies the plant and controller states, around every flow step
-(20 Hz) it keeps the audit's rows, and once per *block* (at most 1 s of simulated time or 0.25 s of
-wall time, whichever comes first) it logs the block: the shapes of every link, joint, rigid body, end
+(10 Hz) it keeps the audit's rows, and once per *block* (0.25 s of wall time, at most 5 s of simulated
+time) it logs the block: the shapes of every link, joint, rigid body, end
 effector and base (the same entities and drawings as :func:`vdcgraph.viz.rerun_log.log_run`, one
 ``send_columns`` per entity and block), every scalar of the block (one ``send_columns`` per series) and
 the audit's cut power flows p and stored energies nu (:mod:`vdcgraph.analysis.audit_live`) under
@@ -39,15 +39,15 @@ from vdcgraph.viz.rerun_log import DEFAULT_RATE_HZ, snapshot_every
 
 __all__ = ["DEFAULT_BLOCK", "DEFAULT_BLOCK_WALL", "FLOW_RATE_HZ", "SCALE_WAIT", "LiveLogger"]
 
-DEFAULT_BLOCK = 1.0
-"""Longest block [s of simulated time]: a fast run is logged in blocks of this length (each block costs
-a ``send_columns`` per entity, so fewer blocks cost less)."""
+DEFAULT_BLOCK = 5.0
+"""Longest block [s of simulated time]. Each block costs a ``send_columns`` per entity (about 7 ms for
+paper_system1, whose 60 s run takes under a second): a fast run is logged in a few long blocks."""
 
 DEFAULT_BLOCK_WALL = 0.25
 """Longest block [s of wall time]: a slow or paced run is logged at least this often, so that a viewer
 follows it within a fraction of a second."""
 
-FLOW_RATE_HZ = 20.0
+FLOW_RATE_HZ = 10.0
 """Power flows per second of simulated time [Hz] (every few shape steps: each costs the audit's work on
 four samples)."""
 
