@@ -93,13 +93,14 @@ def simulate(
     # divergence message.
     with np.errstate(over="ignore", invalid="ignore", divide="ignore"):
         return _simulate(model, duration, progress=progress, snapshot_every=snapshot_every, plant=plant,
-                         controller=controller, ideal_sensors=ideal_sensors, observer=observer)
+                         controller=controller, ideal_sensors=ideal_sensors, observer=observer, rerun=rerun,
+                         realtime=realtime)
 
 
 def _simulate(model: Any, duration: float | None, *, progress: Callable[[int, int], None] | None,
               snapshot_every: int | None, plant: Any, controller: Any, ideal_sensors: bool,
-              observer: Callable[[int, np.ndarray, np.ndarray, np.ndarray, np.ndarray], None] | None
-              ) -> SimulationResult:
+              observer: Callable[[int, np.ndarray, np.ndarray, np.ndarray, np.ndarray], None] | None,
+              rerun: Any = None, realtime: float | None = None) -> SimulationResult:
     dt = float(model.simulation.dt)
     T = float(model.simulation.duration if duration is None else duration)
     if not (math.isfinite(T) and T > 0) or steps(T, dt) > MAX_STEPS:
