@@ -27,8 +27,17 @@ def build_controller(model: Any, dT: float | None = None, *, compiled: bool = Tr
         Control period [s]; default ``model.simulation.dt``.
     compiled : bool
         Return the controller compiled to one matrix (the fast path; default) or the readable solver.
+
+    Notes
+    -----
+    With ``plant: {model: large_motion}`` it is the large-motion law of docs/theory.md section 6b
+    (:mod:`vdcgraph.control.large_motion`): today's solver on the measurements lifted from the body frames.
     """
     dT = float(model.simulation.dt if dT is None else dT)
+    if getattr(model.plant, "model", "small_motion") == "large_motion":
+        from vdcgraph.control.large_motion import build_large_motion_controller
+
+        return build_large_motion_controller(model, dT, compiled=compiled)  # type: ignore[return-value]
     solver = build_graph_solver(model, dT)
     if not compiled:
         return solver

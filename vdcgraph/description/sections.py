@@ -692,19 +692,12 @@ def _check_trajectories(task: Any, sim: SimulationConfig, node: YNode | None, ct
 
 def check_sections(sections: dict[str, Any], nodes: dict[str, YNode | None], ctx: Context) -> None:
     """Rules across sections: every filter cutoff and sine trajectory below the Nyquist frequency
-    1 / (2 dt), every rest-to-rest move at least one period long; the large-motion plant with an open-loop
-    driver only."""
-    sim, ctrl, plant = sections.get("simulation"), sections.get("controller"), sections.get("plant")
+    1 / (2 dt), every rest-to-rest move at least one period long. (What the VDC controller supports on the
+    large-motion plant is a rule of ``vdcgraph.graph.limits``.)"""
+    sim, ctrl = sections.get("simulation"), sections.get("controller")
     task = sections.get("task")
     if sim is not INVALID and sim is not None and isinstance(task, TaskConfig):
         _check_trajectories(task, sim, nodes.get("task"), ctx)
-    if (isinstance(plant, PlantConfig) and plant.model == "large_motion"
-            and isinstance(ctrl, VdcControllerConfig)):
-        pnode = nodes.get("plant")
-        where = pnode.items.get("model", pnode) if isinstance(pnode, YMap) else pnode
-        ctx.error(where, "plant.model",
-                  "'large_motion' runs in open loop only for now: the VDC law for frames that turn is not "
-                  "written yet (got controller type 'vdc'); use controller: {type: open_loop}")
     if sim is INVALID or ctrl is INVALID or sim is None or not isinstance(ctrl, VdcControllerConfig):
         return
     nyquist = 0.5 / sim.dt

@@ -15,7 +15,11 @@ The rules (docs/format.md, "What the solver supports"):
 5. a pivot or clamped base carries no rigid body; a clamped base needs an actuated (unlocked) joint;
 6. ``k_v > 0`` (distributed damping of the virtual beam) needs ``propagation: marching``;
 7. ``controller.tip_lowpass`` belongs to the marching (the series filters the tip signals with its jet
-   filter, ``jet_cutoff``).
+   filter, ``jet_cutoff``);
+8. with ``plant: {model: large_motion}`` (frames that turn through any angle, docs/theory.md section 6b):
+   a pivot base carrying one flexible link (orientation +1) with the end effector at its tip. Joints,
+   rigid bodies, free or clamped bases and chains of links in large motion need the frame-to-frame maps
+   of section 6b that are not written yet: such a robot runs in open loop only.
 """
 
 from __future__ import annotations
@@ -111,7 +115,33 @@ def vdc_limits(model: Any) -> list[Limit]:
         if float(getattr(s.params, "k_v", 0.0)) > 0.0 and model.controller.propagation != "marching":
             out.append(Limit(f"subsystems.{s.name}.k_v", "must be 0 with propagation: series, which assumes it "
                                                          f"(k_v > 0 needs propagation: marching) (got {s.params.k_v:g})"))
+    if getattr(getattr(model, "plant", None), "model", "small_motion") == "large_motion":
+        out += _large_motion_limits(model)
     if model.controller.propagation == "series" and model.controller.tip_lowpass is not None:
         out.append(Limit("controller.tip_lowpass", "belongs to propagation: marching; the series filters the tip "
                                                    "signals with its jet filter (set jet_cutoff instead)"))
     return out
+
+
+def _large_motion_limits(model: Any) -> list[Limit]:
+    """Rule 8: what the large-motion VDC law supports (a pivot base carrying one flexible link)."""
+    subs = model.subsystems
+    root = subs[model.root]
+    links = [s for s in subs if s.type == "flexible_link"]
+    others = sorted({s.type for s in subs if s.type not in ("base", "flexible_link", "end_effector")})
+    actuation = getattr(root.params, "actuation", "free")
+    why = []
+    if actuation != "pivot":
+        why.append(f"a {actuation} base (supported: pivot)")
+    if len(links) != 1:
+        why.append(f"{len(links)} flexible links (supported: one)")
+    if others:
+        why.append(f"subsystems of type {', '.join(others)} (supported: none)")
+    if len(links) == 1 and float(getattr(links[0].params, "orientation", 1)) != 1.0:
+        why.append("a link with orientation -1 (supported: +1)")
+    if not why:
+        return []
+    return [Limit("plant.model", "the VDC law for frames that turn (plant model 'large_motion') supports a "
+                                 "pivot base carrying one flexible link with the end effector at its tip; "
+                                 f"this robot has {'; '.join(why)}: the frame-to-frame maps for it are not "
+                                 "written yet (docs/theory.md section 6b); use controller: {type: open_loop}")]

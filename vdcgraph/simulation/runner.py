@@ -206,9 +206,16 @@ def _disturbances(model: Any, P: Any, t: np.ndarray) -> tuple[np.ndarray | None,
 
 def _task_columns(model: Any, P: Any, t: np.ndarray, ref: np.ndarray, series: dict[str, np.ndarray],
                   C: Any) -> dict[str, np.ndarray]:
-    """Desired tip position and tip error (desired minus measured) for a VDC run."""
+    """Desired tip position and tip error (desired minus measured) for a VDC run; with a large-motion
+    controller, the desired tip position in the plane and the tip error as the distance to it [m]."""
     if model.controller.type == "open_loop":
         return {}
+    desired_tip = getattr(C, "desired_tip", None)
+    if desired_tip is not None:  # large motion: the tip's distance from its desired position in the plane
+        ee = model.of_type("end_effector")[0].name
+        x_d, y_d = desired_tip(ref)
+        return {"y_d": ref[:, 0].copy(), "tip_x_d": x_d, "tip_y_d": y_d,
+                "tip_error": np.hypot(x_d - series[f"{ee}.x"], y_d - series[f"{ee}.y"])}
     tip_name = _tip_link_prefix(P) + "yl"
     return {"y_d": ref[:, 0].copy(), "tip_error": ref[:, 0] - series[tip_name]}
 

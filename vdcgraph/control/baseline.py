@@ -1,0 +1,103 @@
+"""A baseline law to compare VDC with: rigid-body computed torque at a pivot (docs/theory.md section 6b).
+
+The flexible link is treated as a rigid rod about the pin (inertia ``J = rho l^3 / 3``); the hub torque is
+
+    m_B = J theta_d,tt + LP[ J (2 zeta_c w_c (theta_d,t - omega) + w_c^2 (theta_d - phi)) ],
+
+on the measured hub angle phi and rate omega (collocated, but blind to the deflection, so the move leaves
+the link ringing). LP is the robot's own ``controller.base_damper`` low-pass cascade (the VDC law filters
+its hub velocity error the same way): unfiltered, a rate feedback at the massless pin excites the stiff
+modes at every sample and the loop diverges at any useful gain. ``theta_d = y_d / l`` is the tip task of a
+``plant: {model: large_motion}`` robot read as the hub angle. Not a VDC law: no stability certificate, no
+audit; it exists to measure what the flexible law buys ("versus doing nothing", issue 15).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+from numpy.typing import NDArray
+
+from vdcgraph.control.solver import _cascade, _damper
+from vdcgraph.control.trajectory import trajectory_jet
+
+__all__ = ["RigidComputedTorque"]
+
+
+@dataclass
+class RigidComputedTorque:
+    """Rigid-body computed torque for a pivot base carrying one flexible link (module notes).
+
+    Attributes
+    ----------
+    trajectory : trajectory config
+        The task's tip arc length y_d(t) [m].
+    length, rho : float
+        The link's length l [m] and mass per length [kg/m].
+    i_phi, i_omega : int
+        Positions of the hub angle [rad] and rate [rad/s] among the measurements.
+    n_meas : int
+        Number of measurements.
+    w_c, zeta_c : float
+        Closed-loop natural frequency [rad/s] and damping ratio of the rigid error dynamics.
+    """
+
+    trajectory: Any
+    length: float
+    rho: float
+    i_phi: int
+    i_omega: int
+    n_meas: int
+    pole: float | None = None  # the low-pass cascade's pole (None: no filter)
+    order: int = 0
+    w_c: float = 2.0
+    zeta_c: float = 1.0
+    input_names: tuple[str, ...] = ("m_B",)
+    log_names: tuple[str, ...] = ("theta_d", "m_B")
+
+    @property
+    def inertia(self) -> float:
+        """The rigid rod's inertia about the pin, rho l^3 / 3 [kg m^2]."""
+        return self.rho * self.length**3 / 3.0
+
+    def reference(self, t: NDArray[np.float64]) -> NDArray[np.float64]:
+        """Rows of the desired tip arc length y_d [m] and its first two time derivatives."""
+        return trajectory_jet(self.trajectory, t, 2).T.copy()
+
+    @property
+    def n_state(self) -> int:
+        return self.order
+
+    def initial_state(self, meas: NDArray[np.float64]) -> NDArray[np.float64]:
+        """At rest: the filter states at zero."""
+        return np.zeros(self.order)
+
+    def step(self, s: NDArray[np.float64], meas: NDArray[np.float64], ref: NDArray[np.float64],
+             u: NDArray[np.float64], log: NDArray[np.float64] | None = None) -> None:
+        """The hub torque of the module notes [N m]."""
+        th, thd, thdd = ref[:3] / self.length
+        e, ed = th - meas[self.i_phi], thd - meas[self.i_omega]
+        fb = _cascade(s, slice(0, self.order), self.pole, 2.0 * self.zeta_c * self.w_c * ed + self.w_c**2 * e)
+        u[0] = self.inertia * (thdd + fb)
+        if log is not None:
+            log[:] = th, u[0]
+
+    def desired_tip(self, ref: NDArray[np.float64]) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+        """Desired tip position in the plane [m]: on the circle of radius l, at the angle y_d / l."""
+        theta = ref[:, 0] / self.length
+        return self.length * np.cos(theta), self.length * np.sin(theta)
+
+    @classmethod
+    def of(cls, model: Any, **gains: float) -> RigidComputedTorque:
+        """The law for a robot accepted by rule 8 of ``vdcgraph.graph.limits`` (pivot base, one link)."""
+        from vdcgraph.graph import signals
+
+        at = {(s.subsystem, s.quantity): i for i, s in enumerate(signals.large_motion_sensor_signals(model))}
+        root = model.subsystems[model.root]
+        link = next(s for s in model.subsystems if s.type == "flexible_link")
+        pole, order = _damper(model.controller.base_damper, float(model.simulation.dt))
+        return cls(trajectory=model.task.trajectory, length=float(link.params.length), rho=float(link.params.rho),
+                   i_phi=at[(root.index, "phi")], i_omega=at[(root.index, "omega")], n_meas=len(at),
+                   pole=pole, order=order, **gains)
