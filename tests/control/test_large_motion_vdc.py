@@ -100,3 +100,12 @@ def test_what_is_not_supported_is_refused_located(robot_variant):
         robot_variant("rotary_large.yaml", {"actuation: pivot ": "actuation: free\n    k_fB: 1\n   "})
     msg = str(err.value)
     assert "rotary_large.yaml:" in msg and "plant.model" in msg and "free base" in msg and "open_loop" in msg
+
+
+def test_stability_and_audit_refuse_the_large_motion_plant_located(capsys):
+    from vdcgraph.cli import main
+
+    for command in ("stability", "audit"):
+        assert main([command, "rotary_large"]) == 2
+        err = capsys.readouterr().err
+        assert "rotary_large.yaml" in err and "small_motion" in err and "Traceback" not in err

@@ -259,6 +259,13 @@ def audit(model: Any, duration: float | None = None, *, controller: Any = None, 
         raise ConfigError("the audit takes the plant's motion from the commands alone and does not model external "
                           f"loads yet: audit a copy without 'disturbances' (got {', '.join(model.disturbances)})",
                           Location(str(model.source_path)), "disturbances")
+    if getattr(model.plant, "model", "small_motion") == "large_motion" and result_flows is None:
+        from vdcgraph.errors import ConfigError, Location
+
+        raise ConfigError("the audit of a large-motion run (frames that turn, docs/theory.md section 6b) is not "
+                          "written yet: it compares the required fields with the linear plant's Hermite field; "
+                          "audit the small-motion model of the robot (plant: {model: small_motion})",
+                          Location(str(model.source_path)), "plant.model")
     result, flows = result_flows if result_flows is not None else record(model, duration, controller=controller,
                                                                         plant=plant)
     from vdcgraph.analysis.audit_graph import GraphFlows

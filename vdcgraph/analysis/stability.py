@@ -200,7 +200,9 @@ def stability(model: Any, *, top: int = 8, n_flexible: int = 3, plant: Any = Non
 
         raise ConfigError("the exact stability certificate is for the linear (small-motion) plant: the "
                           "large-motion plant is nonlinear, its loop has no one-sample matrix "
-                          "(got plant.model 'large_motion'); certify the small-motion model of the robot",
+                          "(got plant.model 'large_motion'); certify the small-motion model of the robot "
+                          "(plant: {model: small_motion}: its frozen linearization at rest), and see "
+                          "vdcgraph.analysis.frozen_time for the frozen-time curve along the run",
                           Location(str(model.source_path)), "plant.model")
     t0 = time.perf_counter()
     P = plant if plant is not None else plant_mod.build_plant(model)
