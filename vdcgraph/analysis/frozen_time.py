@@ -127,7 +127,7 @@ def frozen_time_radius(model: Any, times: Sequence[float], *, duration: float | 
     from vdcgraph.simulation.runner import simulate
 
     dt = float(model.simulation.dt)
-    steps = sorted({int(round(t / dt)) for t in times})
+    steps = sorted({round(t / dt) for t in times})
     T = duration if duration is not None else (steps[-1] + 2) * dt
     P = build_plant(model)
     C = control.build(model)
