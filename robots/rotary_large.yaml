@@ -23,8 +23,8 @@ subsystems:
     k_v: 0               # [N s/m^2]
   tip:
     type: end_effector
-    lambda_f: 3          # [1/s]
-    lambda_m: 3          # [1/s]
+    lambda_f: 5          # [1/s]  rotary_arm's 0.1 settles too slowly for this move (theory 6b)
+    lambda_m: 5          # [1/s]
 
 connections:
   - [hub.T, link.B]
@@ -38,7 +38,7 @@ controller:
   type: vdc
   propagation: series
   series_order: 2
-  jet_cutoff: 5.0                    # [Hz]
+  jet_cutoff: 10.0                   # [Hz]  (certified: vdcgraph stability of the small-motion model)
   base_force_law: velocity
   base_damper: {type: filtered, order: 4, cutoff: 10.0}
 

@@ -29,12 +29,12 @@ def test_tracks_the_quarter_turn(robot_variant):
     r = vdcgraph.simulate(model)
     assert not r.summary["diverged"]
     during, after = _errors(r)
-    assert during <= 1.0e-3, during  # measured 7.75e-4 m
-    assert after <= 1.0e-5, after  # measured 2.9e-8 m
+    assert during <= 1.0e-3, during  # measured 5.17e-4 m
+    assert after <= 1.0e-5, after  # measured 8.7e-10 m
     # It did turn by a quarter turn, and the error is a distance in the plane (not the body-frame y).
     assert r.series["hub.phi"][-1] == pytest.approx(np.pi / 2, abs=1e-6)
     assert np.hypot(r.series["tip.x"][-1], r.series["tip.y"][-1] - 1.5) < 1e-5
-    # The rigid rod needs J max(theta_d,tt) = 1.06875 x 7.513 (pi/2) / 2^2 = 3.153 N m; measured 3.154 N m.
+    # The rigid rod needs J max(theta_d,tt) = 1.06875 x 7.513 (pi/2) / 2^2 = 3.153 N m; measured 3.152 N m.
     assert 3.0 < r.summary["peak_m_B"] < 3.3
 
 
@@ -44,7 +44,7 @@ def test_robust_to_the_stiffness(robot_variant, plant):
     r = vdcgraph.simulate(model.with_overrides(simulation={"duration": SETTLED + 0.5}))
     assert not r.summary["diverged"]
     during, after = _errors(r)
-    assert during < 2.0e-3 and after <= 1.0e-5, (during, after)  # measured 1.29e-3 / 4.6e-4; 4.7e-8 / 1.3e-8
+    assert during <= 1.0e-3 and after <= 1.0e-5, (during, after)  # measured 8.66e-4 / 3.01e-4; 1.3e-9 / 5.1e-10
 
 
 def test_compiled_equals_readable(robot_variant):
@@ -81,7 +81,7 @@ def test_small_motion_limit_equals_the_linear_controller(robot_variant):
     assert peak > 1e-3  # a real command (3.15e-3 N m)
     assert np.abs(S["m_B"] - m_lin).max() <= 1e-6 * peak
     own = vdcgraph.simulate(small_model)
-    assert np.abs(S["m_B"] - own["m_B"]).max() <= 1e-5 * peak  # measured 5.4e-6: the plants' agreement
+    assert np.abs(S["m_B"] - own["m_B"]).max() <= 1e-5 * peak  # measured 6.5e-6: the plants' agreement
 
 
 def test_rigid_computed_torque_leaves_the_link_ringing(robot_variant):
@@ -91,8 +91,8 @@ def test_rigid_computed_torque_leaves_the_link_ringing(robot_variant):
     ct = vdcgraph.simulate(model, controller=RigidComputedTorque.of(model, w_c=5.0))
     after = vdc.t >= MOVE
     ring_vdc, ring_ct = (float(np.abs(r.series["yl"][after]).max()) for r in (vdc, ct))
-    assert ring_ct > 4.0 * ring_vdc, (ring_ct, ring_vdc)  # measured 1.04e-4 m vs 1.75e-5 m
-    assert ct.series["tip_error"][~after].max() > 5.0 * vdc.series["tip_error"][~after].max()  # 6.3 vs 0.78 mm
+    assert ring_ct > 4.0 * ring_vdc, (ring_ct, ring_vdc)  # measured 1.04e-4 m vs 1.46e-5 m
+    assert ct.series["tip_error"][~after].max() > 5.0 * vdc.series["tip_error"][~after].max()  # 6.3 vs 0.52 mm
 
 
 def test_what_is_not_supported_is_refused_located(robot_variant):
