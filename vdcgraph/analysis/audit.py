@@ -260,7 +260,7 @@ def audit(model: Any, duration: float | None = None, *, controller: Any = None, 
                           f"loads yet: audit a copy without 'disturbances' (got {', '.join(model.disturbances)})",
                           Location(str(model.source_path)), "disturbances")
     if getattr(model.plant, "model", "small_motion") == "large_motion" and result_flows is None:
-        from vdcgraph.errors import ConfigError, Location
+        from vdcgraph.errors import Location
 
         raise ConfigError("the audit of a large-motion run (frames that turn, docs/theory.md section 6b) is not "
                           "written yet: it compares the required fields with the linear plant's Hermite field; "
