@@ -41,7 +41,7 @@ from typing import Any
 import numpy as np
 
 from vdcgraph.analysis.audit_flows import AuditRecorder, Flows, compute_flows
-from vdcgraph.errors import ConfigError
+from vdcgraph.errors import ConfigError, Location
 
 __all__ = ["TOLERANCES", "AuditReport", "Check", "audit", "audit_run_dir", "run_cli"]
 
@@ -254,14 +254,10 @@ def audit(model: Any, duration: float | None = None, *, controller: Any = None, 
         sections and report how the residuals scale (O(dx) halves).
     """
     if getattr(model, "disturbances", None):
-        from vdcgraph.errors import ConfigError, Location
-
         raise ConfigError("the audit takes the plant's motion from the commands alone and does not model external "
                           f"loads yet: audit a copy without 'disturbances' (got {', '.join(model.disturbances)})",
                           Location(str(model.source_path)), "disturbances")
     if getattr(model.plant, "model", "small_motion") == "large_motion" and result_flows is None:
-        from vdcgraph.errors import Location
-
         raise ConfigError("the audit of a large-motion run (frames that turn, docs/theory.md section 6b) is not "
                           "written yet: it compares the required fields with the linear plant's Hermite field; "
                           "audit the small-motion model of the robot (plant: {model: small_motion})",

@@ -90,7 +90,6 @@ class LargeMotionVDC:
     inner: GraphVDC
     L: NDArray[np.float64]
     length: float
-    phi0: float = 0.0  # the frame's angle at rest at t = 0 [rad] (the task's arc starts there)
 
     def __post_init__(self) -> None:
         self.n_meas = self.L.shape[1]
@@ -120,8 +119,8 @@ class LargeMotionVDC:
 
     def desired_tip(self, ref: NDArray[np.float64]) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
         """Desired tip position in the plane [m] from reference rows: on the circle of radius l about the
-        pin, at the angle ``phi0 + y_d / l``."""
-        theta = self.phi0 + ref[:, 0] / self.length
+        pin (at the origin; the plant starts straight along +x), at the angle ``y_d / l``."""
+        theta = ref[:, 0] / self.length
         return self.length * np.cos(theta), self.length * np.sin(theta)
 
 
