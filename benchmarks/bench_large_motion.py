@@ -19,14 +19,14 @@ import os
 os.environ.setdefault("OMP_NUM_THREADS", "1")  # before numpy loads its BLAS
 os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
 
-import argparse  # noqa: E402
-import time  # noqa: E402
-from pathlib import Path  # noqa: E402
+import argparse
+import time
+from pathlib import Path
 
-import numpy as np  # noqa: E402
+import numpy as np
 
-import vdcgraph  # noqa: E402
-from vdcgraph.plant import build_plant  # noqa: E402
+import vdcgraph
+from vdcgraph.plant import build_plant
 
 ROOT = Path(__file__).resolve().parents[1]
 REFERENCE = ROOT / "tests" / "data" / "exudyn_large_pivot_rotation.csv"
