@@ -400,14 +400,25 @@ def _simulate(args: argparse.Namespace) -> int:
 
     # With a --rerun* flag the run is streamed as it is computed (a block at least every 0.25 s of wall time):
     # the viewer shows the beams while they move, and an interrupted run leaves its recording so far.
-    live, session = rerun_log.live_from_args(args, model.name) if rerun_log.enabled(args) else (None, None)
+    plant = controller = live = session = None
     # From here until the files are saved, a first SIGINT/SIGTERM only asks the run to stop at its next
     # step (before the first one if the plant is still being built); what was computed is saved whole,
     # and streamed whole.
     try:
         with interrupts.polling():
+            if rerun_log.enabled(args):
+                # The plant and the controller (and what they import) are built before a viewer or a gRPC
+                # server starts in this process: Rerun's server reserves much address space, and under a
+                # memory limit a later import of a compiled module would fail half-way through the run.
+                from vdcgraph import control
+                from vdcgraph import plant as plant_mod
+
+                plant, controller = plant_mod.build_plant(model), control.build(model)
+                import vdcgraph.analysis.audit_live  # noqa: F401  (the live flows' imports, likewise)
+                live, session = rerun_log.live_from_args(args, model.name)
             try:
-                result = simulate(model, progress=progress, rerun=live, realtime=args.realtime)
+                result = simulate(model, progress=progress, rerun=live, realtime=args.realtime, plant=plant,
+                                  controller=controller)
             finally:
                 if progress is not None:
                     progress.close()
