@@ -301,15 +301,10 @@ def _simulate_args(p: argparse.ArgumentParser) -> None:
 
 
 def _realtime_factor(text: str) -> float:
-    import math
+    """``--realtime FACTOR``: a positive finite number, parsed as the ``--rerun-*`` numbers are."""
+    from vdcgraph.viz.rerun_log import positive_float
 
-    try:
-        v = float(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"expected a speed factor, got {text!r}") from None
-    if not (v > 0 and math.isfinite(v)):
-        raise argparse.ArgumentTypeError(f"expected a positive speed factor, got {text!r}")
-    return v
+    return positive_float(text)
 
 
 class _ProgressBar:

@@ -902,17 +902,18 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                         "serving after the run until Ctrl-C")
     g.add_argument("--rerun-connect", metavar="URL", nargs="?", const="rerun+http://127.0.0.1:9876/proxy",
                    default=None, help="stream to a running viewer (default URL %(const)s)")
-    g.add_argument("--rerun-rate", metavar="HZ", type=_positive_float, default=DEFAULT_RATE_HZ,
+    g.add_argument("--rerun-rate", metavar="HZ", type=positive_float, default=DEFAULT_RATE_HZ,
                    help="beam shapes per second of simulated time (default %(default)g); scalars are logged "
                         "at every step")
     g.add_argument("--rerun-flows", action="store_true",
                    help="also stream the audit's cut power flows p and nu of a multi-link robot (slow: the "
                         "graph audit costs seconds per block); a single link on a free base always has them")
-    g.add_argument("--rerun-deflection-scale", metavar="S", type=_positive_float, default=None,
+    g.add_argument("--rerun-deflection-scale", metavar="S", type=positive_float, default=None,
                    help="magnify lateral deflections S times (default: the largest about 10%% of the length)")
 
 
-def _positive_float(text: str) -> float:
+def positive_float(text: str) -> float:
+    """An argparse type: a positive finite number (the Rerun flags' and ``--realtime``'s)."""
     try:
         v = float(text)
     except ValueError:
