@@ -501,3 +501,34 @@ def test_large_motion_view_draws_the_true_geometry(large):
     chord = true[0] + np.outer(pts / L, true[-1] - true[0])
     assert 500.0 * np.abs(true - chord).max() > 2e-3  # the bending shows: the check is not vacuous
     np.testing.assert_allclose(drawn - chord, 500.0 * (true - chord), atol=1e-5)
+
+
+def test_large_motion_run_streams_while_computed(large, tmp_path):
+    """Streamed live (several blocks), a large-motion run gives the same robot drawing as the finished run's
+    log at the same steps, and the same scalars."""
+    import rerun as rr
+
+    from vdcgraph.viz.rerun_live import LiveLogger
+
+    run, path = large
+    model = run.model
+    live_path = tmp_path / "live.rrd"
+    stream = rr.RecordingStream("vdcgraph-test")
+    stream.save(str(live_path))
+    logger = LiveLogger(stream, rate_hz=30.0, block=0.2, deflection_scale=500.0)
+    vdcgraph.simulate(model, rerun=logger)
+    stream.flush()
+    stream.disconnect()
+    assert logger.blocks >= 4  # streamed in blocks, not at the end
+    s_after, strips_after = _temporal(path, "/robot/link2/shape", "LineStrips2D:strips")
+    s_live, strips_live = _temporal(live_path, "/robot/link2/shape", "LineStrips2D:strips")
+    common = sorted(set(np.asarray(s_after).tolist()) & set(np.asarray(s_live).tolist()))
+    assert len(common) >= 0.9 * len(s_after)
+    ia = [list(s_after).index(k) for k in common]
+    il = [list(s_live).index(k) for k in common]
+    np.testing.assert_allclose([np.asarray(strips_live[i][0], dtype=float) for i in il],
+                               [np.asarray(strips_after[i][0], dtype=float) for i in ia], atol=1e-6)
+    step, values = _temporal(live_path, "/series/tip/x", "Scalars:scalars")
+    np.testing.assert_array_equal(step, np.arange(run.t.size))
+    np.testing.assert_allclose(np.array([v[0] for v in values]), run["tip.x"], rtol=0, atol=1e-12)
+    assert _static(live_path, "/robot", "deflection_scale") == 500.0

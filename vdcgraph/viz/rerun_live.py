@@ -21,8 +21,11 @@ What is decided at the first block (and then kept, since logged points cannot be
 
 The base force and moment glyphs are drawn relative to the largest value seen so far.
 
-A large-motion run (``plant: {model: large_motion}``) is not streamed yet: the logger keeps its snapshots
-and draws it at the end (:mod:`vdcgraph.viz.large_motion_view`), as ``log_run`` would.
+A large-motion run (``plant: {model: large_motion}``) streams the same way, drawn in the plane at true
+geometry by :class:`vdcgraph.viz.large_motion_view.LargeMotionDrawing` (bending magnified about each
+link's chord; the view's initial bounds are the robot's reach around its base, since the motion is not
+known yet); the end effector's whole path is added at the end. It has no power flows yet (the audit does
+not cover the large-motion plant).
 
 Nothing here imports ``rerun`` at module level; the logger imports it when it is made.
 """
@@ -126,9 +129,12 @@ class LiveLogger:
         self._flows: Any = None
         self._flow_paths: list[str] = []
         self._flow_next = 0.0  # wall clock before which no flows are computed (throttle)
-        # The large-motion view draws the true geometry from whole-run snapshots: logged at the end.
-        self.after_the_run = getattr(run.model.plant, "model", "small_motion") == "large_motion"
-        if self.after_the_run:
+        # The large-motion view draws the true geometry in the plane (its own drawing, made at the first
+        # block once the scale is known).
+        self._large: Any = None
+        if getattr(run.model.plant, "model", "small_motion") == "large_motion":
+            self._large = "pending"
+            self.flow_note = "no power flows: the audit does not cover the large-motion plant yet"
             return
         try:
             from vdcgraph.analysis.audit_live import SampledFlows
@@ -155,8 +161,6 @@ class LiveLogger:
         self._sk.append(k)
         self._sx.append(x.copy())
         self._ss.append(s.copy())
-        if self.after_the_run:
-            return
         # A clock read per shape step (not per step) keeps slow and paced runs' blocks short.
         if k >= self._next or time.perf_counter() >= self._wall_next:
             self._log_block(k + 1, final=False)
@@ -165,18 +169,10 @@ class LiveLogger:
         """Called by ``simulate`` with the result: logs the last block and the summary."""
         if self.run is None:
             return
-        if self.after_the_run:
-            import dataclasses
-
-            from vdcgraph.viz.rerun_log import log_run
-
-            n = sum(1 for k in self._sk if k < result.t.size)
-            snaps = {"k": np.asarray(self._sk[:n], dtype=np.int64), "x": np.array(self._sx[:n]),
-                     "s": np.array(self._ss[:n])} if n else {}
-            log_run(dataclasses.replace(result, snapshots=snaps), self.stream, rate_hz=self.rate_hz,
-                    deflection_scale=self.scale)
-            return
         self._log_block(int(result.t.size), final=True)
+        if self._large is not None:
+            self._finish_large(result)
+            return
         if self.blocks:
             from vdcgraph.viz.rerun_log import _log_static
 
@@ -196,6 +192,9 @@ class LiveLogger:
         self._wall_next = time.perf_counter() + self.block_wall
         n_snap = sum(1 for k in self._sk if k < k1)
         if k1 <= k0 or (n_snap == 0 and (not final or self.blocks == 0)):
+            return
+        if self._large is not None:
+            self._log_large_block(k0, k1, n_snap, final)
             return
         snaps = {"k": np.asarray(self._sk[:n_snap], dtype=np.int64) - k0, "x": np.array(self._sx[:n_snap]),
                  "s": np.array(self._ss[:n_snap])} if n_snap else {}
@@ -231,6 +230,55 @@ class LiveLogger:
         self.blocks += 1
         self.frames += int(frames.k.size)
 
+    def _log_large_block(self, k0: int, k1: int, n_snap: int, final: bool) -> None:
+        """A block of a large-motion run: the plane drawing at its snapshots, its scalars."""
+        from vdcgraph.simulation.result import SimulationResult
+        from vdcgraph.viz import large_motion_view as lmv
+        from vdcgraph.viz import rerun_log as rl
+
+        rr, run = self.rr, self.run
+        series = run.series(k0, k1)
+        first = self.blocks == 0
+        if first:
+            reach = float(sum(run.plant.link_lengths)) or 1.0
+            if self.scale is None:
+                moved = any(name.endswith(".yl") and v.size and np.abs(v).max() > 0 for name, v in series.items())
+                if not final and not moved and k1 * float(run.model.simulation.dt) < SCALE_WAIT:
+                    return  # nothing has bent yet: wait for a deflection to choose the scale from
+                self.scale = lmv.choose_scale(series, reach)
+            self._large = lmv.LargeMotionDrawing(run.model, run.plant, float(self.scale))
+            self.stream.log("/robot", rr.AnyValues(robot=run.model.name, deflection_scale=float(self.scale),
+                                                   shapes_from="snapshots (streamed during the run)",
+                                                   plant_model="large_motion"), static=True)
+        drawing = self._large
+        if n_snap:
+            k = np.asarray(self._sk[:n_snap], dtype=np.int64)
+            drawing.log_block(rr, self.stream, k, run.t[k], np.array(self._sx[:n_snap]), series, k0=k0,
+                              styles=first)
+        part = SimulationResult(t=run.t[k0:k1], series=series, summary={}, snapshots={}, plant=run.plant,
+                                controller=run.controller, model=run.model)
+        plots = rl._log_series(rr, np, self.stream, part, None, k0=k0, styles=first)
+        if first:
+            # The first link's base port at the start: the motion turns about it.
+            centre = (0.0, 0.0)
+            if n_snap and run.plant.link_names:
+                centre = tuple(run.plant.link_shape(np.asarray(self._sx[0]), 0, np.array([0.0]), 0.0)[0])
+            lmv.log_notes(rr, self.stream, part, float(self.scale), 0, self.rate_hz)
+            self.stream.send_blueprint(lmv.blueprint(run.model, drawing.tag, drawing.bounds(centre=centre), plots),
+                                       make_active=True, make_default=True)
+        del self._sk[:n_snap], self._sx[:n_snap], self._ss[:n_snap]
+        self._k0 = k1
+        self.blocks += 1
+        self.frames += n_snap
+
+    def _finish_large(self, result: Any) -> None:
+        """The end of a large-motion run: the tip's whole path, the notes with the summary."""
+        from vdcgraph.viz import large_motion_view as lmv
+
+        if not isinstance(self._large, lmv.LargeMotionDrawing):
+            return
+        self._large.log_paths(self.rr, self.stream, result.series)
+        lmv.log_notes(self.rr, self.stream, result, float(self.scale or 1.0), self.frames, self.rate_hz)
 
     def _log_flows(self, k_end: int, styles: bool, final: bool) -> None:
         """The audit's p and nu at the shape steps whose windows the logs now hold (their own timelines'
