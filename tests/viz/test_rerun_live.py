@@ -169,7 +169,7 @@ def test_single_link_flows_equal_the_audit(live):
     assert err["nu.link"] <= 1e-9 * nu_scale
 
 
-def test_large_motion_run_is_drawn_at_the_end(tmp_path):
+def test_large_motion_run_is_streamed(tmp_path):
     import rerun as rr
 
     model = vdcgraph.load_robot(ROBOTS / "pivot_large_openloop.yaml")
