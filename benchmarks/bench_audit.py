@@ -14,7 +14,7 @@ import time
 
 import vdcgraph
 from vdcgraph.analysis.audit import audit
-from vdcgraph.description import load_robot_text
+from vdcgraph.graph.load import load_robot_text
 
 MARCH = {"plant": {"zeta": 0.01, "flexible_modes": "all"},
          "controller": {"propagation": "marching", "base_damper": {"type": "filtered", "order": 4, "cutoff": 10.0},

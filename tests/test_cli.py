@@ -65,7 +65,7 @@ def test_bundled_robot_round_trip_through_describe_json(name, capsys):
 
 
 def test_paper_values():
-    from vdcgraph.description import load_robot
+    from vdcgraph.graph.load import load_robot
 
     one, two = load_robot("paper_system1"), load_robot("paper_system2")
     l1, l2 = one.subsystem("link").params, two.subsystem("link").params

@@ -15,8 +15,8 @@ __all__ = ["__version__", "load_robot", "load_robot_text", "simulate", "stabilit
            "ConfigError", "DivergenceError"]
 
 _LAZY = {
-    "load_robot": ("vdcgraph.description", "load_robot"),
-    "load_robot_text": ("vdcgraph.description", "load_robot_text"),
+    "load_robot": ("vdcgraph.graph.load", "load_robot"),
+    "load_robot_text": ("vdcgraph.graph.load", "load_robot_text"),
     "simulate": ("vdcgraph.simulation", "simulate"),
     "stability": ("vdcgraph.analysis.stability", "stability"),
     "audit": ("vdcgraph.analysis.audit", "audit"),

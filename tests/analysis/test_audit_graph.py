@@ -144,7 +144,7 @@ def test_marching_graph_robot_audits():
 
 def _system2_halves(cutoff: float):
     """System II (Table 1, robust law) cut into two welded 3.4 m halves."""
-    from vdcgraph.description import load_robot_text
+    from vdcgraph.graph.load import load_robot_text
 
     text = vdcgraph.load_robot("system2_robust").source_text
     text = text.replace("  link:\n", "  half1:\n").replace("length: 6.8 ", "length: 3.4 ").replace(

@@ -125,7 +125,7 @@ simulation: {dt: 1e-3, duration: 10}
 
 def test_clamped_base_releases_tip_slope_and_joint_angle():
     """A clamped first link: the required base position and slope stay zero, the joint moves the arm."""
-    from vdcgraph.description import load_robot_text
+    from vdcgraph.graph.load import load_robot_text
 
     model = load_robot_text(CLAMPED_ARM, "clamped_arm.yaml")
     assert stability(model).verdict == "stable"
@@ -158,7 +158,7 @@ simulation: {dt: 1e-3, duration: 8}
 def test_payload_mid_arm_carries_its_own_inertia_when_actuated(actuated):
     """A 1 kg payload between two links: unactuated, the base pushes links and payload (2.425 kg);
     with its own thrusters it carries its 1 kg and the base only the links' 1.425 kg."""
-    from vdcgraph.description import load_robot_text
+    from vdcgraph.graph.load import load_robot_text
 
     act = "actuated: true, k_f: 1.0, k_m: 0.1" if actuated else "actuated: false"
     model = load_robot_text(PAYLOAD_ARM.replace("ACTUATION", act), "payload_arm.yaml")
@@ -192,7 +192,7 @@ simulation: {dt: 1e-3, duration: 8}
 def test_a_massless_point_body_is_a_weld(method):
     """A rigid body of (almost) no mass and no length between two links changes nothing: both
     propagation methods pass through the body law (required acceleration by (46) for the marching)."""
-    from vdcgraph.description import load_robot_text
+    from vdcgraph.graph.load import load_robot_text
 
     text = TINY_BODY.replace("PROP", method)
     weld = text.replace("  MID\n", "").replace("CONN", "[[base.T, link1.B], [link1.T, link2.B], [link2.T, tip.B]]")

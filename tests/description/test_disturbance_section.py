@@ -5,8 +5,8 @@ from __future__ import annotations
 
 from desc_helpers import VALID, at, errors
 
-from vdcgraph.description import load_robot_text
 from vdcgraph.description.sections import ConstantSignal, Disturbance, RampSignal
+from vdcgraph.graph.load import load_robot_text
 
 
 def test_tip_wrench_gains_default_to_zero_and_are_read():

@@ -5,8 +5,8 @@ from __future__ import annotations
 import pytest
 from desc_helpers import VALID, at, errors
 
-from vdcgraph.description import load_robot, load_robot_text
 from vdcgraph.errors import ConfigError, ConfigErrors
+from vdcgraph.graph.load import load_robot, load_robot_text
 
 
 def test_valid_text_loads_with_numbers_written_1e_minus_3():

@@ -8,8 +8,8 @@ import dataclasses
 import pytest
 from desc_helpers import errors
 
-from vdcgraph.description import load_robot_text
 from vdcgraph.description.sections import FilteredDamper, Hold, RestToRest
+from vdcgraph.graph.load import load_robot_text
 from vdcgraph.subsystems import SUBSYSTEM_TYPES
 
 HEAD = """\

@@ -5,7 +5,6 @@ from __future__ import annotations
 import pytest
 from desc_helpers import VALID, at, errors
 
-from vdcgraph.description import load_robot_text
 from vdcgraph.description.sections import (
     ConstantSignal,
     CsvSignal,
@@ -18,6 +17,7 @@ from vdcgraph.description.sections import (
     SineTrajectory,
     VdcControllerConfig,
 )
+from vdcgraph.graph.load import load_robot_text
 
 
 def load(extra: str, **kw):

@@ -6,8 +6,8 @@ from __future__ import annotations
 import pytest
 
 from vdcgraph.cli import main
-from vdcgraph.description import load_robot_text
 from vdcgraph.errors import ConfigError
+from vdcgraph.graph.load import load_robot_text
 
 HEAD = "schema_version: 1\nname: t\n"
 ONE = HEAD + """subsystems:

@@ -7,8 +7,8 @@ import dataclasses
 import numpy as np
 import pytest
 
-from vdcgraph.description import load_robot, load_robot_text
 from vdcgraph.errors import ConfigError
+from vdcgraph.graph.load import load_robot, load_robot_text
 from vdcgraph.graph.model import Model
 from vdcgraph.subsystems import SUBSYSTEM_TYPES
 

@@ -8,7 +8,7 @@ import warnings
 import numpy as np
 
 import vdcgraph
-from vdcgraph.description import load_robot_text
+from vdcgraph.graph.load import load_robot_text
 from vdcgraph.graph.signals import sensor_names
 
 LOCKED_BEFORE_LINK = """

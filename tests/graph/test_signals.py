@@ -5,7 +5,7 @@ from __future__ import annotations
 import pytest
 
 import vdcgraph
-from vdcgraph.description import load_robot_text
+from vdcgraph.graph.load import load_robot_text
 from vdcgraph.graph.signals import input_names, input_signals, sensor_names, sensor_signals
 
 

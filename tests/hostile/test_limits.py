@@ -10,11 +10,11 @@ from pathlib import Path
 import pytest
 
 from vdcgraph import interrupts
-from vdcgraph.description import load_robot, load_robot_text
 from vdcgraph.description.limits import MAX_STEPS, plant_coordinates, subsystem_table
 from vdcgraph.description.loader import source_hash
 from vdcgraph.errors import ConfigError
 from vdcgraph.files import atomic_open, prepare_out_dir, write_atomic
+from vdcgraph.graph.load import load_robot, load_robot_text
 
 ROBOTS = Path(__file__).resolve().parents[2] / "robots"
 sys.path.insert(0, str(Path(__file__).resolve().parent))  # the corpus's robot texts

@@ -7,7 +7,7 @@ import numpy as np
 import pytest
 
 import vdcgraph
-from vdcgraph.description import load_robot_text
+from vdcgraph.graph.load import load_robot_text
 from vdcgraph.plant import build_plant, natural_frequencies
 
 RHO, EI = 0.95, 500.0

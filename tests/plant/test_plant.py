@@ -30,7 +30,7 @@ def test_free_free_frequencies_match_textbook(robot_variant, robot):
 
 
 def test_clamped_free_frequencies_match_textbook():
-    from vdcgraph.description import load_robot_text
+    from vdcgraph.graph.load import load_robot_text
     from vdcgraph.plant import natural_frequencies
 
     model = load_robot_text("""

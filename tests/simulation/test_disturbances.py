@@ -31,7 +31,7 @@ disturbances:
 def test_constant_tip_force_moves_the_mass_centre_as_newton_says():
     """Open loop, no actuator input, a constant lateral force F at the free tip: the mass centre of the
     1.5 m link moves as F t^2 / (2 rho l), however it bends (the robot's momentum)."""
-    from vdcgraph.description import load_robot_text
+    from vdcgraph.graph.load import load_robot_text
 
     model = load_robot_text(FREE_LINK, "pushed.yaml")
     r = vdcgraph.simulate(model, duration=0.5, snapshot_every=250)
@@ -77,8 +77,8 @@ def test_integral_terms_remove_the_steady_tip_error(robot_variant):
 
 def test_audit_refuses_disturbances_with_a_clear_error():
     from vdcgraph.analysis.audit import audit
-    from vdcgraph.description import load_robot_text
     from vdcgraph.errors import ConfigError
+    from vdcgraph.graph.load import load_robot_text
 
     with pytest.raises(ConfigError, match="does not model external loads"):
         audit(load_robot_text(FREE_LINK, "pushed.yaml"), 0.1)

@@ -1,11 +1,13 @@
 """The robot description: YAML with source marks, declarative schema checks, located errors.
 
+It knows no subsystem type and no graph: :func:`vdcgraph.graph.load.load_robot` hands the loader the
+registry of types and compiles what it reads.
+
 Public API
 ----------
-load_robot(path)                  -> Model   (a file path, or the name of a bundled robot)
-load_robot_text(text, filename)   -> Model
 bundled_robot_path(name)          -> Path
 bundled_robots()                  -> list of names
+load_robot, load_robot_text       compatibility re-exports of :mod:`vdcgraph.graph.load` (see below)
 
 Every problem a user can cause raises :class:`~vdcgraph.errors.ConfigError` (several at once:
 :class:`~vdcgraph.errors.ConfigErrors`), whose ``str`` is ``FILE:LINE:COL: PATH what is wrong (got X)``,
@@ -14,8 +16,7 @@ one line per problem. The format is described in ``docs/format.md``.
 
 from __future__ import annotations
 
-from pathlib import Path
-from typing import TYPE_CHECKING
+from typing import Any
 
 from vdcgraph.description.loader import (
     bundled_robot_path,
@@ -25,70 +26,15 @@ from vdcgraph.description.loader import (
     resolve_robot_path,
 )
 
-if TYPE_CHECKING:
-    from vdcgraph.graph.model import Model
-
-__all__ = ["bundled_robot_path", "bundled_robots", "load_robot", "load_robot_text", "resolve_robot_path"]
+__all__ = ["bundled_robot_path", "bundled_robots", "read_description", "read_source", "resolve_robot_path"]
 
 
-def load_robot(path: str | Path) -> Model:
-    """Load, check and compile a robot file.
+def __getattr__(name: str) -> Any:
+    # Compatibility: ``from vdcgraph.description import load_robot`` (cli.py, analysis/audit.py, sweeps/) keeps
+    # working until those import vdcgraph.graph.load. The one edge description -> graph left; the package
+    # cycle test (tests/test_package_cycles.py) lists it. Use vdcgraph.load_robot or vdcgraph.graph.load.
+    if name in ("load_robot", "load_robot_text"):
+        from vdcgraph.graph import load
 
-    Parameters
-    ----------
-    path : str or Path
-        A YAML file, or the name of a bundled robot (``"paper_system1"``).
-
-    Returns
-    -------
-    Model
-        The compiled, immutable model.
-
-    Raises
-    ------
-    ConfigError
-        For a missing or unreadable file and for every problem in it (all independent problems together,
-        as a :class:`~vdcgraph.errors.ConfigErrors`).
-    """
-    p = resolve_robot_path(path)
-    display = str(path) if Path(path).exists() else str(p)
-    text, data = read_source(p, display)
-    return _compile(text, display, source_path=str(p.resolve()), data=data, base_dir=str(p.resolve().parent))
-
-
-def load_robot_text(text: str, filename: str = "<string>", *, base_dir: str | Path | None = None) -> Model:
-    """Check and compile a robot given as YAML text.
-
-    Parameters
-    ----------
-    text : str
-        The YAML document.
-    filename : str
-        Name shown in error locations. Relative paths in the document (CSV signals) are resolved from
-        ``base_dir``, else from the directory of ``filename`` if it exists, else the current directory.
-    """
-    if base_dir is None:
-        parent = Path(filename).parent
-        base_dir = parent if filename and not filename.startswith("<") and parent.is_dir() else Path.cwd()
-    return _compile(text, filename, source_path="", data=None, base_dir=str(Path(base_dir).resolve()))
-
-
-def _compile(text: str, display: str, *, source_path: str, data: bytes | None, base_dir: str) -> Model:
-    from vdcgraph.graph.build import build_graph, check_tree
-    from vdcgraph.graph.model import compile_description
-
-    desc, ctx = read_description(text, display, source_path=source_path, data=data, base_dir=base_dir)
-    graph = None
-    if desc.connections_ok and not any(s.type is None for s in desc.subsystems) and desc.subsystems:
-        graph = build_graph(desc)
-        check_tree(desc, graph, ctx)
-    ctx.raise_if_errors()
-    assert graph is not None
-    model = compile_description(desc, graph)
-    # What the VDC solver cannot do is an error of the file, found here rather than when a run starts.
-    from vdcgraph.graph.limits import vdc_limits
-
-    for limit in vdc_limits(model):
-        ctx.error(desc.locate(limit.where), limit.where, limit.message)
-    ctx.raise_if_errors()
-    return model
+        return getattr(load, name)
+    raise AttributeError(f"module 'vdcgraph.description' has no attribute {name!r}")

@@ -236,14 +236,18 @@ def source_hash(text: str) -> str:
 # ------------------------------------------------------------------------------------------- reading
 
 
-def read_description(text: str, file: str, *, source_path: str = "", data: bytes | None = None,
-                     base_dir: str | None = None) -> tuple[RobotDescription, Context]:
+def read_description(text: str, file: str, *, types: Mapping[str, Any], source_path: str = "",
+                     data: bytes | None = None, base_dir: str | None = None) -> tuple[RobotDescription, Context]:
     """Check a robot document entry by entry.
 
     Parameters
     ----------
     text : str
         The YAML text.
+    types : mapping of str to SubsystemType
+        The subsystem types the document may use, by their ``type:`` name (the registry
+        :data:`vdcgraph.subsystems.SUBSYSTEM_TYPES`, handed in by :func:`vdcgraph.graph.load.load_robot`:
+        the description layer knows no type).
     file : str
         Name used in error locations.
     source_path : str
@@ -309,7 +313,7 @@ def read_description(text: str, file: str, *, source_path: str = "", data: bytes
         d = Text().convert(node, "description", ctx)
         desc.description = d if d is not INVALID else ""
 
-    types = _read_subsystems(tree, desc, ctx)
+    types = _read_subsystems(tree, desc, registry=types, ctx=ctx)
     _read_connections(tree.items.get("connections"), desc, types, ctx)
 
     for key, spec in SECTION_SPECS.items():
@@ -386,9 +390,8 @@ def check_open_loop_names(ctrl: OpenLoopControllerConfig, types: Mapping[str, An
                                        f"{what}s: {', '.join(fits) or 'none'})")
 
 
-def _read_subsystems(tree: YMap, desc: RobotDescription, ctx: Context) -> dict[str, Any]:
-    from vdcgraph.subsystems import SUBSYSTEM_TYPES
-
+def _read_subsystems(tree: YMap, desc: RobotDescription, *, registry: Mapping[str, Any], ctx: Context
+                     ) -> dict[str, Any]:
     node = tree.items.get("subsystems")
     types: dict[str, Any] = {}
     if node is None:
@@ -406,7 +409,7 @@ def _read_subsystems(tree: YMap, desc: RobotDescription, ctx: Context) -> dict[s
                                       f"each at every step (got {len(node.items)})")
         desc.connections_ok = False
         return types
-    known = sorted(SUBSYSTEM_TYPES)
+    known = sorted(registry)
     for name, sub in node.items.items():
         path = join_path("subsystems", name)
         loc = node.key_location(name)
@@ -426,7 +429,7 @@ def _read_subsystems(tree: YMap, desc: RobotDescription, ctx: Context) -> dict[s
         else:
             tname = Text().convert(tnode, join_path(path, "type"), ctx)
             if tname is not INVALID:
-                stype = SUBSYSTEM_TYPES.get(tname)
+                stype = registry.get(tname)
                 if stype is None:
                     ctx.error(tnode, join_path(path, "type"),
                               f"names an unknown subsystem type '{tname}'{did_you_mean(tname, known)} "

@@ -1,7 +1,7 @@
 """The robot as a graph of subsystems (nodes) and cuts (edges), and its compiled immutable model.
 
 :func:`compile_description` turns a checked :class:`~vdcgraph.description.loader.RobotDescription` into
-a :class:`Model`; :func:`vdcgraph.description.load_robot` does the whole way from a file.
+a :class:`Model`; :func:`vdcgraph.graph.load.load_robot` does the whole way from a file.
 """
 
 from __future__ import annotations

@@ -1,6 +1,6 @@
 """What the VDC solver can do: the topology and option rules a robot must meet for ``controller.type: vdc``.
 
-One list of rules, used twice: :func:`vdcgraph.description.load_robot` reports every broken rule as a
+One list of rules, used twice: :func:`vdcgraph.graph.load.load_robot` reports every broken rule as a
 located error when a robot is read (so ``vdcgraph validate`` knows what ``simulate`` can do), and the
 solver (:func:`vdcgraph.control.solver.build_graph_solver`) refuses a model built around the checks.
 The rules read only the compiled model's structure and parameters: no numerics.
