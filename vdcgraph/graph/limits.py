@@ -3,11 +3,14 @@
 One list of rules, used twice: :func:`vdcgraph.graph.load.load_robot` reports every broken rule as a
 located error when a robot is read (so ``vdcgraph validate`` knows what ``simulate`` can do), and the
 solver (:func:`vdcgraph.control.solver.build_graph_solver`) refuses a model built around the checks.
-The rules read only the compiled model's structure and parameters: no numerics.
+The rules read only the compiled model's structure and parameters: no numerics. Rules 0, 1 (how many
+end effectors), 6's and 7's section options and 8 are written here; the rest belong to the types they
+concern (``behaviour.limits``: the end effector's carrier, the base's load, the bodies' place, the free
+appendages, ``k_v``).
 
 The rules (docs/format.md, "What the solver supports"):
 
-0. every subsystem's type has a VDC law in the solver;
+0. every subsystem's type has a VDC law in the solver (``behaviour.has_law``);
 1. exactly one end effector, at the tip of a flexible link (locked joints between count as welds);
 2. every rigid body lies on the path from the base to the end effector;
 3. a flexible link off that path (a free appendage) hangs directly on a rigid body and carries nothing;
@@ -38,83 +41,84 @@ class Limit:
     message: str
 
 
-# The subsystem types the solver has a law for (vdcgraph.control.solver).
-_LAWS = frozenset({"base", "flexible_link", "revolute_joint", "rigid_body", "end_effector"})
+class LimitKit:
+    """What a type's ``limits`` hook may ask about the robot (:meth:`~vdcgraph.subsystems.behaviour.Behaviour.limits`).
+
+    Attributes
+    ----------
+    subsystems : tuple of SubsystemSpec
+    end_effector : SubsystemSpec
+        The task's end effector.
+    propagation : str
+        ``controller.propagation`` (``"marching"`` or ``"series"``).
+    """
+
+    def __init__(self, model: Any, end_effector: Any) -> None:
+        self.model = model
+        self.subsystems = model.subsystems
+        self.end_effector = end_effector
+        self.propagation = model.controller.propagation
+        self._path = set()
+        i = end_effector.index
+        while i >= 0:
+            self._path.add(i)
+            i = self.subsystems[i].parent
+
+    @staticmethod
+    def behaviour(sub: Any) -> Any:
+        return sub.type_info.behaviour
+
+    def on_task_path(self, sub: Any) -> bool:
+        """Whether ``sub`` lies on the path from the base to the end effector."""
+        return sub.index in self._path
+
+    def welded_parent(self, sub: Any) -> Any:
+        """The parent of ``sub``, skipping rigid cuts (locked joints); None for the root."""
+        p = sub.parent
+        while p >= 0 and _rigid_cut(self.subsystems[p]):
+            p = self.subsystems[p].parent
+        return self.subsystems[p] if p >= 0 else None
+
+    def through_welds(self, i: int) -> Any:
+        """Subsystem ``i``, or what its chain of rigid cuts carries."""
+        s = self.subsystems[i]
+        while _rigid_cut(s) and s.children:
+            s = self.subsystems[s.children[0]]
+        return s
 
 
-def _welded_parent(model: Any, i: int) -> int:
-    """The parent of subsystem ``i``, skipping locked joints (rigid cuts)."""
-    p = model.subsystems[i].parent
-    while p >= 0 and _locked(model.subsystems[p]):
-        p = model.subsystems[p].parent
-    return p
-
-
-def _locked(sub: Any) -> bool:
-    return sub.type == "revolute_joint" and bool(getattr(sub.params, "locked", False))
+def _rigid_cut(sub: Any) -> bool:
+    return bool(sub.type_info.behaviour.rigid_cut(sub.params))
 
 
 def vdc_limits(model: Any) -> list[Limit]:
-    """Every rule of the module notes that ``model`` breaks (empty: the solver can run it)."""
+    """Every rule of the module notes that ``model`` breaks (empty: the solver can run it).
+
+    The rules on the task's end effector and the section options are here; each type states its own
+    (:meth:`~vdcgraph.subsystems.behaviour.Behaviour.limits`), in subsystem order.
+    """
     if getattr(model.controller, "type", "vdc") != "vdc":
         return []
     out: list[Limit] = []
     subs = model.subsystems
-    ees = [s for s in subs if s.type == "end_effector"]
+    ees = [s for s in subs if s.type_info.carries_task]
     if len(ees) != 1:
         return [Limit("task.end_effector", f"the VDC solver needs exactly one end effector, the task: add an "
                                            f"end_effector at a link's tip, or set controller: {{type: open_loop}} "
                                            f"(got {len(ees)}: {', '.join(s.name for s in ees) or 'none'})")]
-    ee = ees[0]
-    for s in subs:
-        if s.type not in _LAWS:
-            out.append(Limit(f"subsystems.{s.name}.type", f"the VDC solver has no law for subsystem type "
-                                                          f"'{s.type}' yet (it has: {', '.join(sorted(_LAWS))})"))
-    on_path = set()
-    i = ee.index
-    while i >= 0:
-        on_path.add(i)
-        i = subs[i].parent
-    carrier = _welded_parent(model, ee.index)
-    if carrier < 0 or subs[carrier].type != "flexible_link":
-        got = subs[carrier].type if carrier >= 0 else "nothing"
-        out.append(Limit(f"subsystems.{ee.name}", f"the end effector must sit at the tip of a flexible link "
-                                                  f"(it sits on a {got})"))
-    root = subs[model.root]
-    carried = []
-    for c in root.children:  # what the base carries, through locked joints
-        j = c
-        while _locked(subs[j]) and subs[j].children:
-            j = subs[j].children[0]
-        carried.append(subs[j].type)
-    if not set(carried) & {"flexible_link", "rigid_body"}:
-        out.append(Limit(f"subsystems.{root.name}", "the base must carry a flexible link or a rigid body "
-                                                    f"(it carries {', '.join(sorted(set(carried))) or 'nothing'})"))
-    actuation = getattr(root.params, "actuation", "free")
-    bodies = [s for s in subs if s.type == "rigid_body"]
-    if actuation != "free" and bodies:
-        out.append(Limit(f"subsystems.{root.name}.actuation",
-                         f"a {actuation} base with rigid bodies is not in the solver yet "
-                         f"(bodies: {', '.join(b.name for b in bodies)}); use actuation: free"))
-    if actuation == "clamped" and not any(s.type == "revolute_joint" and not _locked(s) for s in subs):
-        out.append(Limit(f"subsystems.{root.name}.actuation", "a clamped base needs an actuated (unlocked) "
-                                                              "revolute joint to move the robot"))
-    for b in bodies:
-        if b.index not in on_path:
-            out.append(Limit(f"subsystems.{b.name}", "every rigid body must lie on the path from the base to "
-                                                     f"the end effector ({ee.name}); this one is off it"))
-    for s in subs:
-        if s.type != "flexible_link":
-            continue
-        if s.index not in on_path:
-            parent = _welded_parent(model, s.index)
-            if parent < 0 or subs[parent].type != "rigid_body" or s.children:
-                out.append(Limit(f"subsystems.{s.name}", "a flexible link off the path to the end effector (a free "
-                                                         "appendage) must hang directly on a rigid body and "
-                                                         "carry nothing"))
-        if float(getattr(s.params, "k_v", 0.0)) > 0.0 and model.controller.propagation != "marching":
-            out.append(Limit(f"subsystems.{s.name}.k_v", "must be 0 with propagation: series, which assumes it "
-                                                         f"(k_v > 0 needs propagation: marching) (got {s.params.k_v:g})"))
+    kit = LimitKit(model, ees[0])
+    lawless = [s for s in subs if not s.type_info.behaviour.has_law]
+    for s in lawless:
+        have = sorted(s.type_info.name for s in subs if s.type_info.behaviour.has_law)
+        out.append(Limit(f"subsystems.{s.name}.type", f"the VDC solver has no law for subsystem type "
+                                                      f"'{s.type}' yet (it has: {', '.join(have)})"))
+    if lawless:
+        return out
+    # rule 1 before the others, as the module notes number them; then each type's own rules
+    by_type = [(where, msg) for s in ees for where, msg in s.type_info.behaviour.limits(s, kit)]
+    by_type += [(where, msg) for s in subs if not s.type_info.carries_task
+                for where, msg in s.type_info.behaviour.limits(s, kit)]
+    out += [Limit(where, msg) for where, msg in by_type]
     if getattr(getattr(model, "plant", None), "model", "small_motion") == "large_motion":
         out += _large_motion_limits(model)
     if model.controller.propagation == "series" and model.controller.tip_lowpass is not None:
@@ -127,8 +131,8 @@ def _large_motion_limits(model: Any) -> list[Limit]:
     """Rule 8: what the large-motion VDC law supports (a pivot base carrying one flexible link)."""
     subs = model.subsystems
     root = subs[model.root]
-    links = [s for s in subs if s.type == "flexible_link"]
-    others = sorted({s.type for s in subs if s.type not in ("base", "flexible_link", "end_effector")})
+    links = [s for s in subs if s.type_info.behaviour.beam]
+    others = sorted({s.type for s in subs if not s.type_info.behaviour.large_motion_law})
     actuation = getattr(root.params, "actuation", "free")
     why = []
     if actuation != "pivot":

@@ -14,8 +14,14 @@ Sensors, in this order:
 3. every ``rigid_body`` in ``base_to_tip`` order: ``<body>.w`` [m], ``<body>.theta`` [rad] (lateral
    displacement and rotation of its port B, global frame).
 
-Exception kept for backward compatibility: a robot with exactly one flexible link and no joints or rigid
-bodies uses the bare names ``y0, yp0, yl, ypl``.
+Exception kept for backward compatibility: a robot whose only measured subsystem is one flexible link
+(no unlocked joints, no rigid bodies) uses the bare names ``y0, yp0, yl, ypl``. This is the one place the
+rule is written: the plant, the solver and the viewer find signals by ``(subsystem, quantity)``
+(:func:`sensor_index`).
+
+Each type says what it measures and takes, and the rank of its group
+(:class:`~vdcgraph.subsystems.behaviour.Behaviour`: ``sensors``, ``large_motion_sensors``, ``inputs``,
+``sensor_order``, ``input_order``); this module only orders and names them.
 
 With ``plant: {model: large_motion}`` the plant measures instead
 (:func:`large_motion_sensor_signals`): the link signals above in each link's *body* frame (its tangent frame
@@ -40,18 +46,10 @@ from __future__ import annotations
 from dataclasses import dataclass
 from typing import Any
 
+from vdcgraph.subsystems.flexible_link import LINK_SENSORS
+
 __all__ = ["LINK_SENSORS", "Signal", "input_names", "input_signals", "large_motion_sensor_signals",
            "sensor_index", "sensor_names", "sensor_signals"]
-
-LINK_SENSORS = ("y0", "yp0", "yl", "ypl")
-"""Per-link measured quantities, in order: y(0), y'(0), y(l), y'(l) (local frame)."""
-
-_UNITS = {"y0": "m", "yp0": "rad", "yl": "m", "ypl": "rad", "q": "rad", "w": "m", "theta": "rad",
-          "f_B": "N", "m_B": "N m", "tau": "N m", "f": "N", "m": "N m", "qd": "rad/s", "x": "m", "y": "m",
-          "phi": "rad", "vx": "m/s", "vy": "m/s", "omega": "rad/s", "angle": "rad"}
-_POSE_TWIST = ("x", "y", "phi", "vx", "vy", "omega")
-_BODY_POSE_TWIST = ("x", "y", "theta", "vx", "vy", "omega")
-_TIP_POSE = ("x", "y", "angle")
 
 
 @dataclass(frozen=True)
@@ -65,8 +63,8 @@ class Signal:
     subsystem : int
         Index of the subsystem in ``model.subsystems``.
     quantity : str
-        ``y0, yp0, yl, ypl`` (link), ``q`` (joint angle), ``w, theta`` (body B), ``f_B, m_B`` (base),
-        ``tau`` (joint torque), ``f, m`` (body actuators).
+        What its type measures or takes (``y0`` ... of a link, ``q``, ``tau`` of a joint, ``w, theta, f, m``
+        of a body, ``f_B, m_B`` of the base): :meth:`~vdcgraph.subsystems.behaviour.Behaviour.sensors`.
     unit : str
     """
 
@@ -76,71 +74,46 @@ class Signal:
     unit: str
 
 
-def _ordered(model: Any, type_name: str) -> list[Any]:
-    return [model.subsystems[int(i)] for i in model.base_to_tip if model.subsystems[int(i)].type == type_name]
+def _walk(model: Any, order: str, quantities: str) -> list[tuple[Any, Any, tuple[str, ...]]]:
+    """``(subsystem, behaviour, quantities)`` of every subsystem that has some, grouped by the types' rank
+    ``order`` then in ``base_to_tip`` order."""
+    out = []
+    for i in model.base_to_tip:
+        sub = model.subsystems[int(i)]
+        b = sub.type_info.behaviour
+        qs = tuple(getattr(b, quantities)(sub.params))
+        if qs:
+            out.append((getattr(b, order), len(out), sub, b, qs))
+    return [(sub, b, qs) for _, _, sub, b, qs in sorted(out, key=lambda r: (r[0], r[1]))]
 
 
-def _unlocked(sub: Any) -> bool:
-    return not bool(getattr(sub.params, "locked", False))
+def _bare(model: Any) -> int:
+    """Index of the one subsystem whose signals go by bare names (a robot whose only measured subsystem is
+    a single link: the module notes' exception), else -1."""
+    measured = _walk(model, "sensor_order", "sensors")
+    return measured[0][0].index if len(measured) == 1 and measured[0][1].beam else -1
 
 
-def _link_signals(model: Any) -> tuple[list[Signal], list[Any], list[Any]]:
-    """Every link's ``y0, yp0, yl, ypl`` (bare names for a lone link: the module notes' one exception), and
-    the unlocked joints and the rigid bodies, in base-to-tip order."""
-    links = _ordered(model, "flexible_link")
-    joints = [j for j in _ordered(model, "revolute_joint") if _unlocked(j)]
-    bodies = _ordered(model, "rigid_body")
-    bare = len(links) == 1 and not joints and not bodies
-    out = [Signal(q if bare else f"{s.name}.{q}", s.index, q, _UNITS[q]) for s in links for q in LINK_SENSORS]
-    return out, joints, bodies
+def _signals(model: Any, quantities: str) -> tuple[Signal, ...]:
+    bare = _bare(model)
+    return tuple(Signal(q if sub.index == bare else f"{sub.name}.{q}", sub.index, q, b.units[q])
+                 for sub, b, qs in _walk(model, "sensor_order", quantities) for q in qs)
 
 
 def sensor_signals(model: Any) -> tuple[Signal, ...]:
     """The measured signals of ``model``, in the plant's (and the controller's) order."""
-    out, joints, bodies = _link_signals(model)
-    for s in joints:
-        out.append(Signal(f"{s.name}.q", s.index, "q", "rad"))
-    for s in bodies:
-        for q in ("w", "theta"):
-            out.append(Signal(f"{s.name}.{q}", s.index, q, _UNITS[q]))
-    return tuple(out)
+    return _signals(model, "sensors")
 
 
 def large_motion_sensor_signals(model: Any) -> tuple[Signal, ...]:
     """The measured signals of ``model`` under the large-motion plant, in order (see the module notes)."""
-    out, joints, bodies = _link_signals(model)
-    for s in joints:
-        for q in ("q", "qd"):
-            out.append(Signal(f"{s.name}.{q}", s.index, q, _UNITS[q]))
-    root = model.subsystems[model.root]
-    for q in _POSE_TWIST:
-        out.append(Signal(f"{root.name}.{q}", root.index, q, _UNITS[q]))
-    for s in bodies:
-        for q in _BODY_POSE_TWIST:
-            out.append(Signal(f"{s.name}.{q}", s.index, q, _UNITS[q]))
-    for s in _ordered(model, "end_effector"):
-        for q in _TIP_POSE:
-            out.append(Signal(f"{s.name}.{q}", s.index, q, _UNITS[q]))
-    return tuple(out)
+    return _signals(model, "large_motion_sensors")
 
 
 def input_signals(model: Any) -> tuple[Signal, ...]:
     """The actuator inputs of ``model``, in the plant's (and the controller's) order."""
-    out: list[Signal] = []
-    root = model.subsystems[model.root]
-    actuation = getattr(root.params, "actuation", "clamped") if root.type == "base" else "clamped"
-    if actuation == "free":
-        out.append(Signal("f_B", root.index, "f_B", "N"))
-    if actuation in ("free", "pivot"):
-        out.append(Signal("m_B", root.index, "m_B", "N m"))
-    for s in _ordered(model, "revolute_joint"):
-        if _unlocked(s):
-            out.append(Signal(f"{s.name}.tau", s.index, "tau", "N m"))
-    for s in _ordered(model, "rigid_body"):
-        if s.params.actuated:
-            out.append(Signal(f"{s.name}.f", s.index, "f", "N"))
-            out.append(Signal(f"{s.name}.m", s.index, "m", "N m"))
-    return tuple(out)
+    return tuple(Signal(q if b.bare_inputs else f"{sub.name}.{q}", sub.index, q, b.units[q])
+                 for sub, b, qs in _walk(model, "input_order", "inputs") for q in qs)
 
 
 def sensor_index(model: Any) -> dict[tuple[int, str], int]:

@@ -2,7 +2,9 @@
 
 The independent coordinates ``z`` are built by walking the graph from the base to the tips. Every port
 carries a lateral displacement and a slope *in the global frame*, each a linear combination of ``z`` (a
-row of a transformation matrix). Constraints are eliminated by construction, not by penalties:
+row of a transformation matrix). Each type adds its part through an :class:`AssemblyKit` (its
+``behaviour.assemble``, in its own module); what the bundled types do is summarized here. Constraints are
+eliminated by construction, not by penalties:
 
 - a rigid cut gives the downstream base port the very rows of the upstream tip port, so welded links
   share their nodal DOFs;
@@ -30,7 +32,7 @@ from numpy.typing import NDArray
 from vdcgraph.fem.hermite import link_matrices
 from vdcgraph.graph.signals import input_signals, sensor_signals
 
-__all__ = ["Assembly", "LinkMesh", "assemble"]
+__all__ = ["Assembly", "AssemblyKit", "LinkMesh", "assemble"]
 
 # A row of the transformation: {coordinate index: coefficient}; an empty row is a zero coordinate.
 Row = dict[int, float]
@@ -127,8 +129,79 @@ def _comb(*terms: tuple[float, Row]) -> Row:
     return {j: v for j, v in out.items() if v != 0.0}
 
 
+class AssemblyKit:
+    """What a type's ``assemble`` hook builds the plant with (:meth:`~vdcgraph.subsystems.behaviour.Behaviour.assemble`).
+
+    Rows are ``{coordinate index: coefficient}`` (an empty row is a zero coordinate). The kit keeps the
+    walk's bookkeeping; the matrices are formed once the walk is done (:func:`assemble`).
+
+    Attributes
+    ----------
+    elements : int
+        Hermite elements per flexible beam (``plant.elements``).
+    """
+
+    def __init__(self, model: Any) -> None:
+        self.model = model
+        self.elements = int(model.plant.elements)
+        self._rho_scale = float(model.plant.rho_scale)
+        self._EI_scale = float(model.plant.EI_scale)
+        self.n_z = 0
+        self.n_rigid = 0
+        self.ports: dict[tuple[int, str], tuple[Row, Row]] = {}
+        self.beams: list[tuple[int, float, int, float, float, int, list[Row]]] = []
+        self.masses: list[tuple[Row, Row, NDArray[np.float64]]] = []
+        self.hinges: dict[int, int] = {}
+        self.inputs: dict[tuple[int, str], Row] = {}
+        self.sensors: dict[tuple[int, str], Row] = {}
+
+    comb = staticmethod(lambda *terms: _comb(*terms))
+
+    def new(self) -> Row:
+        """A new independent coordinate."""
+        self.n_z += 1
+        return {self.n_z - 1: 1.0}
+
+    def rigid(self, n: int) -> None:
+        """Declare ``n`` zero-frequency modes (base freedoms, a hinge)."""
+        self.n_rigid += n
+
+    def base_rows(self, sub: Any) -> tuple[Row, Row]:
+        """Global (w, theta) rows of the port ``sub``'s base port is cut to (a rigid cut passes them)."""
+        return self.ports[(sub.index, sub.base_port)]
+
+    def port(self, sub: Any, port: str, rows: tuple[Row, Row]) -> None:
+        """Set the global (w, theta) rows of one of ``sub``'s tip ports."""
+        self.ports[(sub.index, port)] = rows
+
+    def beam(self, sub: Any, rows: list[Row], *, length: float, rho: float, EI: float, orientation: int) -> None:
+        """A chain of ``elements`` Hermite beam elements on the local nodal rows ``rows``
+        (w_0, theta_0, ..., w_n, theta_n); the plant's ``rho_scale``, ``EI_scale`` are applied here."""
+        self.beams.append((sub.index, length, self.elements, rho * self._rho_scale, EI * self._EI_scale,
+                           orientation, rows))
+
+    def mass(self, rows: tuple[Row, Row], M: NDArray[np.float64]) -> None:
+        """A 2x2 mass block acting on the (w, theta) rows."""
+        self.masses.append((rows[0], rows[1], M))
+
+    def hinge(self, sub: Any, row: Row) -> None:
+        """Record a joint's own coordinate (for the massless-coordinate error)."""
+        self.hinges[sub.index] = next(iter(row))
+
+    def sensor(self, sub: Any, quantity: str, row: Row) -> None:
+        self.sensors[(sub.index, quantity)] = row
+
+    def input(self, sub: Any, quantity: str, row: Row) -> None:
+        """The generalized force of an actuator input on the coordinates."""
+        self.inputs[(sub.index, quantity)] = row
+
+
 def assemble(model: Any) -> Assembly:
     """Assemble the plant's mass, stiffness, input and sensor matrices from a compiled model.
+
+    A walk from the base to the tips: every subsystem's base port gets the rows of the port it is cut to,
+    then its type adds what it contributes (:meth:`~vdcgraph.subsystems.behaviour.Behaviour.assemble`, with
+    an :class:`AssemblyKit`).
 
     Parameters
     ----------
@@ -146,81 +219,18 @@ def assemble(model: Any) -> Assembly:
         If a coordinate carries no inertia (e.g. an unlocked joint with nothing massive downstream), so
         that the mass matrix would be singular.
     """
-    cfg = model.plant
-    n_z = 0
-    ports: dict[tuple[int, str], tuple[Row, Row]] = {}
-    link_rows: list[tuple[int, float, int, float, float, int, list[Row]]] = []
-    bodies: list[tuple[Row, Row, NDArray[np.float64]]] = []
-    hinges: dict[int, int] = {}
-    inputs: dict[tuple[int, str], Row] = {}
-    sensors: dict[tuple[int, str], Row] = {}
-    n_rigid = 0
-
-    def new() -> Row:
-        nonlocal n_z
-        n_z += 1
-        return {n_z - 1: 1.0}
-
+    kit = AssemblyKit(model)
     for idx in model.base_to_tip:
         sub = model.subsystems[int(idx)]
-        p = sub.params
-        if sub.type == "base":
-            actuation = p.actuation
-            w = new() if actuation == "free" else {}
-            th = new() if actuation in ("free", "pivot") else {}
-            n_rigid += len(w) + len(th)
-            for port in sub.tip_ports:
-                ports[(sub.index, port)] = (w, th)
-            # The base actuator's force does virtual work on y(0), its moment on y'(0) (docs/theory.md section 1).
-            inputs[(sub.index, "f_B")] = w
-            inputs[(sub.index, "m_B")] = th
-            continue
-        w_b, th_b = _upstream_rows(model, sub, ports)
-        ports[(sub.index, sub.base_port)] = (w_b, th_b)
-        if sub.type == "flexible_link":
-            o = int(getattr(p, "orientation", 1))
-            n_el = int(cfg.elements)
-            rows: list[Row] = [w_b, _comb((o, th_b))]
-            for _ in range(n_el):
-                rows.append(new())
-                rows.append(new())
-            link_rows.append((sub.index, float(p.length), n_el, float(p.rho) * cfg.rho_scale,
-                              float(p.EI) * cfg.EI_scale, o, rows))
-            for port in sub.tip_ports:
-                ports[(sub.index, port)] = (rows[-2], _comb((o, rows[-1])))
-            for name, row in zip(("y0", "yp0", "yl", "ypl"), (rows[0], rows[1], rows[-2], rows[-1])):
-                sensors[(sub.index, name)] = row
-        elif sub.type == "revolute_joint":
-            if p.locked:
-                t_rows = (w_b, th_b)
-            else:
-                q = new()
-                n_rigid += 1
-                hinges[sub.index] = next(iter(q))
-                t_rows = (w_b, _comb((1.0, th_b), (1.0, q)))
-                sensors[(sub.index, "q")] = q
-                inputs[(sub.index, "tau")] = q
-            for port in sub.tip_ports:
-                ports[(sub.index, port)] = t_rows
-        elif sub.type == "rigid_body":
-            m, c, J = float(p.mass), float(p.com), float(p.inertia)
-            bodies.append((w_b, th_b, np.array([[m, m * c], [m * c, J]])))
-            for port in sub.tip_ports:
-                s = p.offset(port)
-                ports[(sub.index, port)] = (_comb((1.0, w_b), (s, th_b)), th_b)
-            sensors[(sub.index, "w")] = w_b
-            sensors[(sub.index, "theta")] = th_b
-            inputs[(sub.index, "f")] = w_b
-            inputs[(sub.index, "m")] = th_b
-        elif sub.type == "end_effector":
-            pass  # massless free tip: no coordinates of its own
-        else:
-            raise NotImplementedError(f"the plant has no model of subsystem type {sub.type!r} yet")
+        if sub.base_cut >= 0:
+            kit.ports[(sub.index, sub.base_port)] = _upstream_rows(model, sub, kit.ports)
+        sub.type_info.behaviour.assemble(sub, kit)
+    n_z, hinges = kit.n_z, kit.hinges
 
     M = np.zeros((n_z, n_z))
     K = np.zeros((n_z, n_z))
     links = []
-    for sub_index, length, n_el, rho, EI, o, rows in link_rows:
+    for sub_index, length, n_el, rho, EI, o, rows in kit.beams:
         T = _dense(rows, n_z)
         Ml, Kl = link_matrices(rho, EI, length, n_el)
         # T is identity on the link's own DOFs and sparse on its base pair: use only the columns it touches.
@@ -229,7 +239,7 @@ def assemble(model: Any) -> Assembly:
         M[np.ix_(cols, cols)] += Tc.T @ Ml @ Tc
         K[np.ix_(cols, cols)] += Tc.T @ Kl @ Tc
         links.append(LinkMesh(sub_index, length, n_el, T, o, Ml, Kl))
-    for w_b, th_b, MB in bodies:
+    for w_b, th_b, MB in kit.masses:
         R = _dense([w_b, th_b], n_z)
         M += R.T @ MB @ R
 
@@ -242,12 +252,12 @@ def assemble(model: Any) -> Assembly:
 
     sig_in = input_signals(model)
     sig_out = sensor_signals(model)
-    B = _dense([inputs[(s.subsystem, s.quantity)] for s in sig_in], n_z).T
-    Cz = _dense([sensors[(s.subsystem, s.quantity)] for s in sig_out], n_z)
-    dense_ports = {key: _dense(list(rows), n_z) for key, rows in ports.items()}
+    B = _dense([kit.inputs[(s.subsystem, s.quantity)] for s in sig_in], n_z).T
+    Cz = _dense([kit.sensors[(s.subsystem, s.quantity)] for s in sig_out], n_z)
+    dense_ports = {key: _dense(list(rows), n_z) for key, rows in kit.ports.items()}
     return Assembly(M=M, K=K, B=B, input_names=tuple(s.name for s in sig_in), links=tuple(links), n_z=n_z,
                     Cz=Cz, sensor_names=tuple(s.name for s in sig_out), ports=dense_ports, hinges=hinges,
-                    n_rigid=n_rigid)
+                    n_rigid=kit.n_rigid)
 
 
 def _upstream_rows(model: Any, sub: Any, ports: dict[tuple[int, str], tuple[Row, Row]]) -> tuple[Row, Row]:

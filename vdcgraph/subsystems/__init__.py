@@ -1,13 +1,15 @@
 """Subsystem types a robot graph is built from, and their registry.
 
 Each type lives in its own module, which declares its parameters (a frozen dataclass whose fields carry
-their spec, see :func:`vdcgraph.description.schema.param`), its ports and where it may stand in the tree,
-as a :class:`SubsystemType` named ``TYPE``. Registering it is one line at the bottom of this file::
+their spec, see :func:`vdcgraph.description.schema.param`), its ports, where it may stand in the tree and
+its behaviour (signals, plant contribution, VDC law element, solver limits, drawing: the protocol
+:class:`~vdcgraph.subsystems.behaviour.Behaviour`), as a :class:`SubsystemType` named ``TYPE``. Registering
+it is one line at the bottom of this file::
 
     register(revolute_joint.TYPE)
 
-The loader, the graph builder and ``describe`` read everything they need from :data:`SUBSYSTEM_TYPES`;
-adding a type never touches them.
+The loader, the graph builder, the signals, the plant assembly, the solver, the limits, the viewer and
+``describe`` read everything they need from the type: adding a type never touches them.
 """
 
 from __future__ import annotations
@@ -18,8 +20,9 @@ from dataclasses import dataclass, field
 from typing import Any, Literal
 
 from vdcgraph.description.schema import Spec
+from vdcgraph.subsystems.behaviour import Behaviour
 
-__all__ = ["SUBSYSTEM_TYPES", "Port", "SubsystemType", "register", "subsystem_type", "unregister"]
+__all__ = ["SUBSYSTEM_TYPES", "Behaviour", "Port", "SubsystemType", "register", "subsystem_type", "unregister"]
 
 
 @dataclass(frozen=True)
@@ -85,6 +88,8 @@ class SubsystemType:
         ``moves(params) -> bool``: whether the instance adds plant coordinates of its own (a free base's
         w and theta, an unlocked joint's q). Something ``massive`` must hang below it, or the plant's mass
         matrix is singular; the tree checks refuse such a robot.
+    behaviour : Behaviour
+        Its signals, plant contribution, law element, limits and drawing (the protocol's defaults: none).
     """
 
     name: str
@@ -100,6 +105,7 @@ class SubsystemType:
     joint: bool = False
     massive: bool = False
     moves: Callable[[Any], bool] | None = None
+    behaviour: Behaviour = field(default_factory=Behaviour, compare=False)
     spec: Spec = field(init=False, repr=False, compare=False)
 
     def __post_init__(self) -> None:

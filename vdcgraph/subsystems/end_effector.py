@@ -5,19 +5,22 @@ tip velocities from the tracking errors of the desired tip position y_d(l, t) an
 the required tip wrench from the tip's velocity errors (49)-(50): a damper plus an integral term that
 removes steady errors (a constant load at the tip, a model error).
 
-The law itself is :func:`required_tip_wrench` below; both propagations of the controller call it
-(:mod:`vdcgraph.control.controller`, :mod:`vdcgraph.control.solver`), and the audit reads its
-accompanying function :func:`tip_nu`.
+The law itself is :func:`required_tip_wrench` below; the solver's tip law element calls it
+(:mod:`vdcgraph.control.solver`), and the audit reads its accompanying function :func:`tip_nu`. Its
+behaviour (:class:`EndEffectorBehaviour`): no plant coordinates (a massless free tip); it must sit at the
+tip of a beam.
 """
 
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import Any, ClassVar
 
 from vdcgraph.description.schema import param
 from vdcgraph.subsystems import Port, SubsystemType
+from vdcgraph.subsystems.behaviour import Behaviour
 
-__all__ = ["TYPE", "EndEffectorParams", "required_tip_wrench", "tip_nu"]
+__all__ = ["TYPE", "EndEffectorBehaviour", "EndEffectorParams", "required_tip_wrench", "tip_nu"]
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -78,6 +81,32 @@ def tip_nu(p: EndEffectorParams, int_f: float, int_m: float) -> float:
     return 0.5 * (p.k_fI * int_f**2 + p.k_mI * int_m**2)
 
 
+class EndEffectorBehaviour(Behaviour):
+    """The task's tip: the law (47)-(50) in the solver; massless in the plant."""
+
+    sensor_order = 4
+    units: ClassVar[dict[str, str]] = {"x": "m", "y": "m", "angle": "rad"}
+    has_law = True
+    large_motion_law = True
+
+    def large_motion_sensors(self, params: EndEffectorParams) -> tuple[str, ...]:
+        return ("x", "y", "angle")  # tip position and tangent angle
+
+    def assemble(self, sub: Any, kit: Any) -> None:
+        return None  # a massless free tip: no coordinates of its own
+
+    def vdc_node(self, sub: Any, kit: Any) -> Any:
+        return kit.tip(params=sub.params, law=required_tip_wrench)
+
+    def limits(self, sub: Any, kit: Any) -> list[tuple[str, str]]:
+        carrier = kit.welded_parent(sub)
+        if carrier is None or not kit.behaviour(carrier).beam:
+            got = carrier.type if carrier is not None else "nothing"
+            return [(f"subsystems.{sub.name}", f"the end effector must sit at the tip of a flexible link "
+                                               f"(it sits on a {got})")]
+        return []
+
+
 TYPE = SubsystemType(
     name="end_effector",
     params=EndEffectorParams,
@@ -87,4 +116,5 @@ TYPE = SubsystemType(
     leaf="must",
     doc="end effector (free tip carrying the task)",
     carries_task=True,
+    behaviour=EndEffectorBehaviour(),
 )

@@ -4,22 +4,29 @@ Lateral deflection y(x, t), 0 <= x <= length, base port ``B`` at x = 0 and tip p
 The controller discretizes the beam into ``sections`` sections for the tip-to-base propagation of the
 required field; the plant's finite-element mesh is set separately (``plant.elements``).
 
-Where its physics lives: the Hermite element matrices in :mod:`vdcgraph.fem.hermite`, their assembly
-into the robot's plant in :mod:`vdcgraph.plant.assembly`. Its VDC law: the tip-to-base march (40)-(46) in
-:mod:`vdcgraph.control.marching`, the flatness series in :mod:`vdcgraph.control.series`, both driven per
-link by :mod:`vdcgraph.control.solver` (and, for the seed's single link, :mod:`vdcgraph.control.controller`).
+Its behaviour (:class:`FlexibleLinkBehaviour`): it measures y(0), y'(0), y(l), y'(l) in its local frame;
+in the plant it is a chain of Hermite beam elements (:mod:`vdcgraph.fem.hermite`) whose base nodal pair is
+its base port's rows (slope times ``orientation``); in the solver it is a beam law element: the tip-to-base
+march (40)-(46) (:mod:`vdcgraph.control.marching`) or the flatness series (:mod:`vdcgraph.control.series`).
 """
 
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import Any, ClassVar
+
+import numpy as np
 
 from vdcgraph.description.limits import MAX_SECTIONS
 from vdcgraph.description.schema import Context, param
 from vdcgraph.description.yaml_source import YMap
 from vdcgraph.subsystems import Port, SubsystemType
+from vdcgraph.subsystems.behaviour import Behaviour
 
-__all__ = ["TYPE", "FlexibleLinkParams"]
+__all__ = ["LINK_SENSORS", "TYPE", "FlexibleLinkBehaviour", "FlexibleLinkParams"]
+
+LINK_SENSORS = ("y0", "yp0", "yl", "ypl")
+"""Measured quantities, in order: y(0) [m], y'(0) [rad], y(l) [m], y'(l) [rad] (local frame)."""
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -59,6 +66,67 @@ def _check(values: dict, node: YMap, path: str, ctx: Context) -> None:
         ctx.error(node.items.get("orientation", node), f"{path}.orientation", "must be +1 or -1 (got 0)")
 
 
+class FlexibleLinkBehaviour(Behaviour):
+    """A flexible beam: four end sensors, Hermite elements in the plant, a beam law element in the solver."""
+
+    sensor_order = 0
+    units: ClassVar[dict[str, str]] = {"y0": "m", "yp0": "rad", "yl": "m", "ypl": "rad"}
+    beam = True
+    has_law = True
+    large_motion_law = True
+
+    def sensors(self, params: FlexibleLinkParams) -> tuple[str, ...]:
+        return LINK_SENSORS
+
+    def large_motion_sensors(self, params: FlexibleLinkParams) -> tuple[str, ...]:
+        return LINK_SENSORS  # in its body frame (vdcgraph.graph.signals)
+
+    def assemble(self, sub: Any, kit: Any) -> None:
+        # Nodal DOFs (w_0, theta_0, ..., w_n, theta_n) in the link's local frame: the base pair is the base
+        # port's rows (lateral displacement shared, slope times the orientation), the rest new coordinates.
+        p = sub.params
+        o = int(p.orientation)
+        w_b, th_b = kit.base_rows(sub)
+        rows = [w_b, kit.comb((o, th_b))]
+        for _ in range(kit.elements):
+            rows.append(kit.new())
+            rows.append(kit.new())
+        kit.beam(sub, rows, length=float(p.length), rho=float(p.rho), EI=float(p.EI), orientation=o)
+        for port in sub.tip_ports:
+            kit.port(sub, port, (rows[-2], kit.comb((o, rows[-1]))))
+        for name, row in zip(LINK_SENSORS, (rows[0], rows[1], rows[-2], rows[-1])):
+            kit.sensor(sub, name, row)
+
+    def vdc_node(self, sub: Any, kit: Any) -> Any:
+        p = sub.params
+        return kit.beam(rho=float(p.rho), EI=float(p.EI), length=float(p.length), N=int(p.sections),
+                        o=float(p.orientation), k_v=float(p.k_v), meas=tuple(kit.sensor(q) for q in LINK_SENSORS))
+
+    def limits(self, sub: Any, kit: Any) -> list[tuple[str, str]]:
+        out = []
+        if not kit.on_task_path(sub):
+            parent = kit.welded_parent(sub)
+            if parent is None or not kit.behaviour(parent).hosts_appendages or sub.children:
+                out.append((f"subsystems.{sub.name}", "a flexible link off the path to the end effector (a free "
+                                                      "appendage) must hang directly on a rigid body and "
+                                                      "carry nothing"))
+        if float(sub.params.k_v) > 0.0 and kit.propagation != "marching":
+            out.append((f"subsystems.{sub.name}.k_v", "must be 0 with propagation: series, which assumes it "
+                                                      f"(k_v > 0 needs propagation: marching) (got {sub.params.k_v:g})"))
+        return out
+
+    def tip_offset(self, params: FlexibleLinkParams, port: str) -> float:
+        return float(params.orientation) * float(params.length)
+
+    def ports_from_signals(self, sub: Any, base: Any, signal: Any) -> tuple[Any, dict[str, Any]]:
+        # Local slopes times the orientation are global ones (docs/format.md "Frames").
+        o = float(sub.params.orientation)
+        y0, yp0, yl, ypl = (signal(q) for q in LINK_SENSORS)
+        own = None if y0 is None or yp0 is None else np.stack([y0, o * yp0])
+        tips = {} if yl is None or ypl is None else {p: np.stack([yl, o * ypl]) for p in sub.tip_ports}
+        return own, tips
+
+
 TYPE = SubsystemType(
     name="flexible_link",
     params=FlexibleLinkParams,
@@ -69,4 +137,5 @@ TYPE = SubsystemType(
     doc="flexible Euler-Bernoulli link",
     check=_check,
     massive=True,
+    behaviour=FlexibleLinkBehaviour(),
 )

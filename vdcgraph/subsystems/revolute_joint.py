@@ -11,21 +11,26 @@ qd_r = qd_d + lambda_q (q_d - q); q_d(t) comes from ``task.joints`` (hold at 0 w
 
 ``locked: true`` makes the joint a rigid cut (q = 0, no actuator, no sensor).
 
-Its law lives in :mod:`vdcgraph.control.solver` (``GraphVDC.step``, the joint loop); its hinge
-coordinate and torque input in :mod:`vdcgraph.plant.assembly`; the check of its virtual power in
-:mod:`vdcgraph.analysis.audit_graph`.
+Its behaviour (:class:`RevoluteJointBehaviour`): it measures q and takes tau; in the plant it adds the
+hinge coordinate q to the slope of its T; in the solver it is a one-coordinate joint law element on the
+slope (axis 1 of the port rows (w, theta, f, m): ``y'_rT = y'_rB + q_r``, ``tau_r = m_rB`` of what follows).
+The check of its virtual power is in :mod:`vdcgraph.analysis.audit_graph`.
 """
 
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import Any, ClassVar
+
+import numpy as np
 
 from vdcgraph.description.schema import Context, param
 from vdcgraph.description.sections import BASE_DAMPER, BaseDamper, FilteredDamper
 from vdcgraph.description.yaml_source import YMap
 from vdcgraph.subsystems import Port, SubsystemType
+from vdcgraph.subsystems.behaviour import Behaviour
 
-__all__ = ["TYPE", "RevoluteJointParams"]
+__all__ = ["TYPE", "RevoluteJointBehaviour", "RevoluteJointParams"]
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -62,6 +67,61 @@ def _check(values: dict, node: YMap, path: str, ctx: Context) -> None:
                                               "(needed for an unlocked joint)", prefix=False)
 
 
+class RevoluteJointBehaviour(Behaviour):
+    """A hinge on the slope (or a weld when locked): q sensed, tau actuated."""
+
+    sensor_order = 1
+    input_order = 1
+    units: ClassVar[dict[str, str]] = {"q": "rad", "qd": "rad/s", "tau": "N m"}
+    has_law = True
+
+    def rigid_cut(self, params: RevoluteJointParams) -> bool:
+        return bool(params.locked)
+
+    def sensors(self, params: RevoluteJointParams) -> tuple[str, ...]:
+        return () if params.locked else ("q",)
+
+    def large_motion_sensors(self, params: RevoluteJointParams) -> tuple[str, ...]:
+        return () if params.locked else ("q", "qd")
+
+    def inputs(self, params: RevoluteJointParams) -> tuple[str, ...]:
+        return () if params.locked else ("tau",)
+
+    def assemble(self, sub: Any, kit: Any) -> None:
+        w_b, th_b = kit.base_rows(sub)
+        if sub.params.locked:
+            t_rows = (w_b, th_b)  # a rigid cut
+        else:
+            q = kit.new()
+            kit.rigid(1)
+            kit.hinge(sub, q)
+            t_rows = (w_b, kit.comb((1.0, th_b), (1.0, q)))  # y'_T = y'_B + q
+            kit.sensor(sub, "q", q)
+            kit.input(sub, "tau", q)  # tau: the generalized force on q
+        for port in sub.tip_ports:
+            kit.port(sub, port, t_rows)
+
+    def vdc_node(self, sub: Any, kit: Any) -> Any:
+        p = sub.params
+        if p.locked:
+            return kit.weld()
+        return kit.joint(axis=1, k_q=float(p.k_q), lambda_q=float(p.lambda_q), damper=p.damper,
+                         meas=(kit.sensor("q"),))
+
+    def ports_from_signals(self, sub: Any, base: Any, signal: Any) -> tuple[Any, dict[str, Any]]:
+        if base is None:
+            return None, {}
+        q = signal("q")
+        if q is None and sub.params.locked:
+            q = np.zeros(np.shape(base)[1])
+        if q is None:
+            return None, {}
+        return None, {port: np.stack([base[0], base[1] + q]) for port in sub.tip_ports}
+
+    def draw(self, sub: Any, kit: Any) -> None:
+        kit.joint(sub, locked=bool(sub.params.locked))
+
+
 TYPE = SubsystemType(
     name="revolute_joint",
     params=RevoluteJointParams,
@@ -73,4 +133,5 @@ TYPE = SubsystemType(
     check=_check,
     joint=True,
     moves=lambda p: not p.locked,
+    behaviour=RevoluteJointBehaviour(),
 )

@@ -11,20 +11,25 @@ the -x side: hang a link with ``orientation: -1`` there). ``actuated: true`` add
 applied at B by the body's own actuators (thrusters and a reaction wheel), with the damping gains k_f, k_m
 of its law F_B = F_Br + K_B (V_rB - V_B), K_B = diag(k_f, k_m).
 
-Its law (the required motion from the task child, released appendages, F_rB = M_B Vd_rB + sum U^T F_rTi)
-lives in ``GraphVDC._body`` (:mod:`vdcgraph.control.solver`); its mass block and tip rows in
-:mod:`vdcgraph.plant.assembly`.
+Its behaviour (:class:`RigidBodyBehaviour`): it measures w, theta at B and, actuated, takes f, m there; in
+the plant its mass block acts on the rows of B and its tips get the rows (w_B + s_i theta_B, theta_B); in the
+solver it is a rigid-body law element (the required motion from the task child, released appendages,
+F_rB = M_B Vd_rB + sum U^T F_rTi: ``GraphVDC._body`` in :mod:`vdcgraph.control.solver`).
 """
 
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import Any, ClassVar
+
+import numpy as np
 
 from vdcgraph.description.schema import Context, MappingOf, fmt, param
 from vdcgraph.description.yaml_source import YMap
 from vdcgraph.subsystems import Port, SubsystemType
+from vdcgraph.subsystems.behaviour import Behaviour
 
-__all__ = ["TYPE", "RigidBodyParams"]
+__all__ = ["TYPE", "RigidBodyBehaviour", "RigidBodyParams"]
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -88,6 +93,71 @@ def _tips(params: RigidBodyParams) -> tuple[Port, ...]:
     return tuple(Port(name, doc=f"at s = {fmt(float(s))} m from B") for name, s in params.tips.items())
 
 
+class RigidBodyBehaviour(Behaviour):
+    """A rigid body: w, theta sensed at B; optionally f, m actuated there; hosts free appendages."""
+
+    sensor_order = 3
+    input_order = 3
+    units: ClassVar[dict[str, str]] = {"w": "m", "theta": "rad", "f": "N", "m": "N m", "x": "m", "y": "m", "vx": "m/s", "vy": "m/s",
+             "omega": "rad/s"}
+    hosts_appendages = True
+    has_law = True
+
+    def sensors(self, params: RigidBodyParams) -> tuple[str, ...]:
+        return ("w", "theta")
+
+    def large_motion_sensors(self, params: RigidBodyParams) -> tuple[str, ...]:
+        return ("x", "y", "theta", "vx", "vy", "omega")  # pose and twist of B
+
+    def inputs(self, params: RigidBodyParams) -> tuple[str, ...]:
+        return ("f", "m") if params.actuated else ()
+
+    def assemble(self, sub: Any, kit: Any) -> None:
+        p = sub.params
+        w_b, th_b = kit.base_rows(sub)
+        m, c, J = float(p.mass), float(p.com), float(p.inertia)
+        kit.mass((w_b, th_b), np.array([[m, m * c], [m * c, J]]))  # M_B on (w_B, theta_B)
+        for port in sub.tip_ports:
+            kit.port(sub, port, (kit.comb((1.0, w_b), (p.offset(port), th_b)), th_b))  # V_Ti = U_i V_B
+        kit.sensor(sub, "w", w_b)
+        kit.sensor(sub, "theta", th_b)
+        if p.actuated:
+            kit.input(sub, "f", w_b)
+            kit.input(sub, "m", th_b)
+
+    def vdc_node(self, sub: Any, kit: Any) -> Any:
+        p = sub.params
+        return kit.body(mass=float(p.mass), inertia=float(p.inertia), com=float(p.com),
+                        meas=(kit.sensor("w"), kit.sensor("theta")), actuated=bool(p.actuated),
+                        k_f=float(p.k_f or 0.0), k_m=float(p.k_m or 0.0))
+
+    def limits(self, sub: Any, kit: Any) -> list[tuple[str, str]]:
+        if kit.on_task_path(sub):
+            return []
+        return [(f"subsystems.{sub.name}", "every rigid body must lie on the path from the base to "
+                                           f"the end effector ({kit.end_effector.name}); this one is off it")]
+
+    def tip_offset(self, params: RigidBodyParams, port: str) -> float:
+        return params.offset(port)
+
+    def ports_from_signals(self, sub: Any, base: Any, signal: Any) -> tuple[Any, dict[str, Any]]:
+        w, th = signal("w"), signal("theta")
+        own = None if w is None or th is None else np.stack([w, th])
+        b = base if own is None else own
+        if b is None:
+            return None, {}
+        return own, {port: np.stack([b[0] + sub.params.offset(port) * b[1], b[1]]) for port in sub.tip_ports}
+
+    def draw(self, sub: Any, kit: Any) -> None:
+        p = sub.params
+        offs = [0.0] + [p.offset(port) for port in sub.tip_ports]
+        lo, hi = min(offs), max(offs)
+        if hi - lo < p.length:  # widened to the drawn length about the ports' centre
+            c = 0.5 * (lo + hi)
+            lo, hi = c - 0.5 * p.length, c + 0.5 * p.length
+        kit.body(sub, lo, hi)
+
+
 TYPE = SubsystemType(
     name="rigid_body",
     params=RigidBodyParams,
@@ -99,4 +169,5 @@ TYPE = SubsystemType(
     check=_check,
     instance_tip_ports=_tips,
     massive=True,
+    behaviour=RigidBodyBehaviour(),
 )
