@@ -34,9 +34,8 @@ from vdcgraph.control.blocks import Blocks
 from vdcgraph.control.filters import lowpass_pole
 from vdcgraph.control.marching import march
 from vdcgraph.control.trajectory import trajectory_jet
-from vdcgraph.subsystems.end_effector import required_tip_wrench
 
-__all__ = ["LOG_NAMES", "GraphVDC", "build_graph_solver"]
+__all__ = ["LOG_NAMES", "GraphVDC", "LawKit", "build_graph_solver"]
 
 # The log row's first columns, for every robot: the required base and tip values, the base command and
 # the tip wrench law (49)-(50); then each joint's and each actuated body's (see GraphVDC.log_names).
@@ -46,7 +45,12 @@ LOG_NAMES = ("y_r0", "yp_r0", "yd_r0", "ydp_r0", "f_Br", "m_Br", "yd_rl", "ydp_r
 
 @dataclass
 class _Node:
-    """One subsystem of the walk (a flexible link, a joint, a rigid body or the end effector)."""
+    """One law element of the walk: a beam, a one-coordinate joint, a rigid body, the task's tip or a weld.
+
+    A subsystem type picks its element and parameters in its ``behaviour.vdc_node`` through a
+    :class:`LawKit`; ``kind`` labels the element for readers (the audit, the viewers): ``"link"``,
+    ``"joint"``, ``"body"``, ``"ee"``, ``"weld"``. The walk asks the element flags, never a type.
+    """
 
     kind: str
     name: str
@@ -66,7 +70,14 @@ class _Node:
     H: Any = None  # cubic through the measured ends at the march nodes (k_v > 0: the measured velocity field)
     T: Any = None  # series jet transfer
     release: Any = None  # free appendage: inverse map from the required base (y, y') jets to (a, b) jets
-    # revolute joint
+    # element flags (set by the LawKit)
+    beam: bool = False  # a beam: carries a required field (marching) or a jet transfer (series)
+    coordinate: bool = False  # a joint: its own coordinate q_r between its ports
+    inertial: bool = False  # a rigid body: its required wrench includes M_B Vd_rB; releases appendages
+    tip: bool = False  # the task's end effector
+    weld: bool = False  # a rigid cut: dropped, its child hangs on its parent
+    # one-coordinate joint (axis 1: the slope, a revolute joint; axis 0 would be the lateral displacement)
+    axis: int = 1
     k_q: float = 0.0
     lambda_q: float = 0.0
     pole: float | None = None
@@ -131,12 +142,13 @@ class GraphVDC:
     input_names: tuple[str, ...]
     sensor_names: tuple[str, ...] = ()
     blocks: Blocks = field(default_factory=Blocks)
+    tip_law: Any = None  # (params, e_f, e_m, int_f, int_m) -> (f_Tr, m_Tr): the end effector's (49)-(50)
 
     def __post_init__(self) -> None:
         self.J = 2 * self.K + 2 if self.method == "series" else 1
         self.n_ref_each = 2 * self.K + 2 if self.method == "series" else 2
-        self.links = [n for n in self.nodes if n.kind == "link"]
-        self.joints = [n for n in self.nodes if n.kind == "joint"]
+        self.links = [n for n in self.nodes if n.beam]
+        self.joints = [n for n in self.nodes if n.coordinate]
         self.tip_link = self.nodes[self.nodes[self.ee].parent]
         for i, j in enumerate(self.joints):
             j.j = i
@@ -162,7 +174,7 @@ class GraphVDC:
             for q in ("f", "m"):
                 b.add(f"tip_lp_{q}", self.tip_order, [f"tip {q} low-pass filter {i + 1}" for i in range(self.tip_order)])
             for n in self.nodes:
-                if n.kind == "body":
+                if n.inertial:
                     b.add(f"{n.name}.prev", 4, [f"{n.name} stored required {q}" for q in
                                                 ("w(k-1)", "theta(k-1)", "w(k-2)", "theta(k-2)")])
         else:
@@ -174,14 +186,14 @@ class GraphVDC:
                 ln.T = series_jet_transfer(self.K, ln.rho, ln.EI, ln.length)
             names = ["y_r(l) feedback", "y_r'(l)", "y_r''(l)", "y_r'''(l)"] + [f"{j.name} q_r feedback" for j in self.joints]
             b.add("jets", len(names) * self.J, [f"jet filter of {n}: derivative {d}" for n in names for d in range(self.J)])
-        self.bodies = [n for n in self.nodes if n.kind == "body" and n.actuated]
+        self.bodies = [n for n in self.nodes if n.inertial and n.actuated]
         self._yd: dict[str, NDArray[np.float64]] = {}  # measured velocity fields of the k_v > 0 links, per step
         for name, order in [("base_f", self.base_order), ("base_m", self.base_order)] + [
                 (f"{j.name}.damper", j.order) for j in self.joints] + [
                 (f"{b.name}.{q}", self.base_order) for b in self.bodies for q in ("f", "m")]:
             b.add(name, order, [f"{name} damper filter {i + 1}" for i in range(order)])
         for n in self.links:
-            if not n.task and n.kind == "link":
+            if not n.task and n.beam:
                 n.release = self._appendage_release(n)
         # A constrained base releases required values: a pivot (y(0) = 0) the tip slope, a clamp
         # (y(0) = y'(0) = 0) also the required angle of the first joint (the arm then moves by that joint).
@@ -242,7 +254,7 @@ class GraphVDC:
                 s[B[f"{ln.name}.Y2"]] = f0
             s[B["root_prev"]] = meas[self.root_meas[0]], self.root_o * meas[self.root_meas[1]]
             for n in self.nodes:
-                if n.kind == "body":
+                if n.inertial:
                     w, th = meas[n.meas[0]], meas[n.meas[1]]
                     s[B[f"{n.name}.prev"]] = w, th, w, th
         return s
@@ -268,7 +280,7 @@ class GraphVDC:
             s[wi.start] += dT * et_f
             s[wi.start + 1] += dT * et_m
             int_f, int_m = s[wi.start], s[wi.start + 1]
-        f_Tr, m_Tr = required_tip_wrench(self.tip, et_f, et_m, int_f, int_m)
+        f_Tr, m_Tr = self.tip_law(self.tip, et_f, et_m, int_f, int_m)
         # Joint task: qd_r = qd_d + lambda_q (q_d - q).
         qd_r = [ref[j.ref][1] + j.lambda_q * (ref[j.ref][0] - meas[j.meas[0]]) for j in self.joints]
         ti = B["tip_int"].start
@@ -328,7 +340,7 @@ class GraphVDC:
                 s[B[f"{ln.name}.Y1"]] = Y
             body_rates = {}
             for k, n in enumerate(self.nodes):
-                if n.kind == "body":
+                if n.inertial:
                     p = B[f"{n.name}.prev"].start
                     body_rates[n.name] = ((reps[k][0, 0] - s[p]) / dT, (reps[k][1, 0] - s[p + 1]) / dT)  # (45)
                     s[p + 2], s[p + 3] = s[p], s[p + 1]
@@ -347,7 +359,7 @@ class GraphVDC:
         # Joints: tau = tau_r + k_q (qd_r - qd), tau_r = m_rB of what follows the joint.
         joint_log = []
         for i, j in enumerate(self.joints):
-            tau_r = reps[j.children[0]][3, 0]
+            tau_r = reps[j.children[0]][2 + j.axis, 0]  # the wrench row conjugate to q: m_rB for a hinge
             e_q = _cascade(s, B[f"{j.name}.damper"], j.pole, qd_r[i] - vd[j.meas[0]])
             tau = tau_r + j.k_q * e_q
             cmds.append(tau)
@@ -444,9 +456,9 @@ class GraphVDC:
         self._last_tips: dict[str, NDArray[np.float64]] = {}  # local tip values per link (for viewers)
         for k in range(len(self.nodes) - 1, -1, -1):
             n = self.nodes[k]
-            if n.kind == "ee":
+            if n.tip:
                 continue
-            if n.kind == "link":
+            if n.beam:
                 if not n.task:
                     continue  # a free appendage: released by the rigid body it hangs on
                 loc = tip_loc if k == self.nodes[self.ee].parent else _to_local(reps[n.children[0]], n)
@@ -455,9 +467,9 @@ class GraphVDC:
                 if Y is not None:
                     fields[n.name] = Y
                 reps[k] = _to_global(base, n)
-            elif n.kind == "joint":
+            elif n.coordinate:
                 rep = reps[n.children[0]].copy()
-                rep[1] -= q_reps[n.j]
+                rep[n.axis] -= q_reps[n.j]  # y'_rT = y'_rB + q_r across a revolute joint
                 reps[k] = rep
             else:  # rigid body
                 reps[k] = self._body(s, n, reps, fields)
@@ -594,84 +606,112 @@ def _damper(spec: Any, dT: float) -> tuple[float | None, int]:
     return None, 0
 
 
+class LawKit:
+    """What a type's ``vdc_node`` hook builds its law element with
+    (:meth:`~vdcgraph.subsystems.behaviour.Behaviour.vdc_node`); one kit per subsystem of the walk."""
+
+    def __init__(self, model: Any, dT: float, index: dict[tuple[int, str], int], sub: Any, parent: int,
+                 offset: float) -> None:
+        self._model, self.dT, self._index, self._sub = model, dT, index, sub
+        self._parent, self._offset = parent, offset
+        self.base_law: dict[str, Any] | None = None
+        self.tip_law: tuple[Any, Any] | None = None
+
+    def sensor(self, quantity: str) -> int:
+        """Position of the subsystem's measured ``quantity`` in the measurement vector."""
+        return self._index[(self._sub.index, quantity)]
+
+    def _node(self, kind: str, **kw: Any) -> _Node:
+        return _Node(kind, self._sub.name, self._parent, self._offset, **kw)
+
+    def beam(self, **kw: Any) -> _Node:
+        """A flexible beam (rho, EI, length, N sections, orientation o, k_v, the four end sensors meas)."""
+        return self._node("link", beam=True, **kw)
+
+    def joint(self, *, axis: int, damper: Any, **kw: Any) -> _Node:
+        """A one-coordinate joint on port row ``axis`` (1: slope) with gains k_q, lambda_q and a damper."""
+        pole, order = _damper(damper, self.dT)
+        return self._node("joint", coordinate=True, axis=axis, pole=pole, order=order,
+                          trajectory=self._model.task.joint_trajectory(self._sub.name), **kw)
+
+    def body(self, **kw: Any) -> _Node:
+        """A rigid body (mass, inertia, com, the sensors of B, actuated, k_f, k_m)."""
+        return self._node("body", inertial=True, **kw)
+
+    def tip(self, *, params: Any, law: Any) -> _Node:
+        """The task's end effector: its gains and its required tip wrench law (49)-(50)."""
+        self.tip_law = (params, law)
+        return self._node("ee", tip=True)
+
+    def weld(self) -> _Node:
+        """A rigid cut."""
+        return self._node("weld", weld=True)
+
+    def base(self, *, actuation: str, k_fB: float, k_mB: float) -> None:
+        """The root's base law (51)-(52): what it actuates and its gains."""
+        self.base_law = {"base_actuation": actuation, "k_fB": k_fB, "k_mB": k_mB}
+
+
 def build_graph_solver(model: Any, dT: float) -> GraphVDC:
-    """The readable solver of a robot tree (base, flexible links, joints, rigid bodies, end effector)."""
+    """The readable solver of a robot tree: every subsystem's type picks its law element
+    (``behaviour.vdc_node``) in ``model.base_to_tip`` order."""
     from vdcgraph.graph import signals
+    from vdcgraph.graph.limits import vdc_limits
 
     sensors = tuple(signals.sensor_names(model))
     inputs = tuple(signals.input_names(model))
     index = signals.sensor_index(model)
-    from vdcgraph.graph.limits import vdc_limits
-
     limits = vdc_limits(model)  # the loader reports these with their location; a model built around it:
     if limits:
         raise NotImplementedError("; ".join(f"{lim.where}: {lim.message}" for lim in limits))
-    ees = model.of_type("end_effector")
-    base_sub = model.subsystems[model.root]
     nodes: list[_Node] = []
     at: dict[int, int] = {}  # model index -> node index
+    base_law: dict[str, Any] = {}
+    tip_law: tuple[Any, Any] | None = None
     for i in model.base_to_tip:
         sub = model.subsystems[int(i)]
-        if sub.type == "base":
-            continue
-        parent_sub = model.subsystems[sub.parent]
         parent = at.get(sub.parent, -1)
-        p = sub.params
         offset = 0.0
-        if parent_sub.type == "rigid_body":
-            port = next(c.upstream_port for c in model.cuts if c.downstream == sub.index)
-            offset = parent_sub.params.offset(port)
-        if sub.type == "flexible_link":
-            n = _Node("link", sub.name, parent, offset, rho=float(p.rho), EI=float(p.EI), length=float(p.length),
-                      N=int(p.sections), o=float(getattr(p, "orientation", 1)), k_v=float(p.k_v),
-                      meas=tuple(index[(sub.index, q)] for q in signals.LINK_SENSORS))
-        elif sub.type == "revolute_joint":
-            if p.locked:
-                n = _Node("weld", sub.name, parent, offset)  # a locked joint is a rigid cut
-            else:
-                pole, order = _damper(getattr(p, "damper", None), dT)
-                n = _Node("joint", sub.name, parent, offset, k_q=float(p.k_q), lambda_q=float(p.lambda_q),
-                          pole=pole, order=order, meas=(index[(sub.index, "q")],),
-                          trajectory=model.task.joint_trajectory(sub.name))
-        elif sub.type == "rigid_body":
-            n = _Node("body", sub.name, parent, offset, mass=float(p.mass), inertia=float(p.inertia),
-                      com=float(p.com), meas=(index[(sub.index, "w")], index[(sub.index, "theta")]),
-                      actuated=bool(p.actuated), k_f=float(p.k_f or 0.0), k_m=float(p.k_m or 0.0))
-        elif sub.type == "end_effector":
-            n = _Node("ee", sub.name, parent, offset)
-        else:
-            raise NotImplementedError(f"the VDC solver has no law for subsystem type {sub.type!r}")
+        if sub.parent >= 0:
+            parent_sub = model.subsystems[sub.parent]
+            port = model.cuts[sub.base_cut].upstream_port
+            offset = parent_sub.type_info.behaviour.lever_arm(parent_sub.params, port)
+        kit = LawKit(model, dT, index, sub, parent, offset)
+        n = sub.type_info.behaviour.vdc_node(sub, kit)
+        base_law.update(kit.base_law or {})
+        tip_law = kit.tip_law or tip_law
+        if n is None:
+            continue
         at[sub.index] = len(nodes)
         nodes.append(n)
         if parent >= 0:
             nodes[parent].children.append(len(nodes) - 1)
     nodes = _drop_welds(nodes)
-    ee = next(k for k, n in enumerate(nodes) if n.kind == "ee")
+    ee = next(k for k, n in enumerate(nodes) if n.tip)
     k = ee
     while k >= 0:
         nodes[k].task = True
         k = nodes[k].parent
     root = next(n for n in nodes if n.parent == -1)
-    root_meas, root_o = (root.meas[0], root.meas[1]), (root.o if root.kind == "link" else 1.0)
-    base = base_sub.params
-    tip = ees[0].params
+    root_meas, root_o = (root.meas[0], root.meas[1]), (root.o if root.beam else 1.0)
+    assert tip_law is not None  # graph.limits: exactly one end effector
     cfg = model.controller
     pole, order = _damper(cfg.base_damper, dT)
     lp = cfg.tip_lowpass
     return GraphVDC(
         dT=dT, method=cfg.propagation, K=int(cfg.series_order), cutoff=float(cfg.jet_cutoff), nodes=nodes,
-        ee=ee, base_actuation=base.actuation, k_fB=float(base.k_fB or 0.0), k_mB=float(base.k_mB or 0.0),
+        ee=ee, **base_law,
         base_pole=pole, base_order=order, position_form=cfg.base_force_law == "position",
         tip_pole=lowpass_pole(float(lp.cutoff), dT) if lp is not None else None,
         tip_order=int(lp.order) if lp is not None else 0,
-        tip=tip,
+        tip=tip_law[0], tip_law=tip_law[1],
         trajectory=model.task.trajectory, root_meas=root_meas, root_o=root_o, n_meas=len(sensors),
         input_names=inputs, sensor_names=sensors)
 
 
 def _drop_welds(nodes: list[_Node]) -> list[_Node]:
     """Remove locked joints (rigid cuts): their child hangs directly on their parent."""
-    keep = [k for k, n in enumerate(nodes) if n.kind != "weld"]
+    keep = [k for k, n in enumerate(nodes) if not n.weld]
     new_index = {}
     for k in keep:
         new_index[k] = len(new_index)
@@ -679,7 +719,7 @@ def _drop_welds(nodes: list[_Node]) -> list[_Node]:
     for k in keep:
         n = nodes[k]
         p = n.parent
-        while p >= 0 and nodes[p].kind == "weld":
+        while p >= 0 and nodes[p].weld:
             n.offset = nodes[p].offset if n.offset == 0.0 else n.offset
             p = nodes[p].parent
         n.parent = new_index[p] if p >= 0 else -1

@@ -90,6 +90,11 @@ class Behaviour:
     # ---- VDC law (vdcgraph.control.solver) -----------------------------------------------------------------
     has_law: bool = False
 
+    def lever_arm(self, params: Any, port: str) -> float:
+        """Offset s of a tip port from the base port within the subsystem's rigid frame [m] (what hangs
+        there moves as V_T = [[1, s], [0, 1]] V_B in the solver); 0 for a port without one."""
+        return 0.0
+
     def vdc_node(self, sub: Any, kit: Any) -> Any:
         """Its law element in the solver (see :class:`vdcgraph.control.solver.LawKit`); the root (a base)
         configures the solver instead and returns None."""

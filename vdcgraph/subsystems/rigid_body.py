@@ -131,6 +131,9 @@ class RigidBodyBehaviour(Behaviour):
                         meas=(kit.sensor("w"), kit.sensor("theta")), actuated=bool(p.actuated),
                         k_f=float(p.k_f or 0.0), k_m=float(p.k_m or 0.0))
 
+    def lever_arm(self, params: RigidBodyParams, port: str) -> float:
+        return params.offset(port)
+
     def limits(self, sub: Any, kit: Any) -> list[tuple[str, str]]:
         if kit.on_task_path(sub):
             return []
