@@ -305,9 +305,8 @@ def layout(model: Any) -> dict[tuple[int, str], float]:
     """Global abscissa of every port of the undeformed robot: ``{(subsystem index, port): x}`` [m].
 
     The walk from the base (``model.base_to_tip``): the base's ports are at 0; a subsystem's base port is
-    where the port it is cut to is; a flexible link's tip is ``o * length`` further (``o`` its
-    orientation); a rigid body's tip ports are at their offsets from its B; joints and end effectors
-    have zero length.
+    where the port it is cut to is; a tip port lies its type's ``behaviour.tip_offset`` further (a flexible
+    link's ``o * length``, a rigid body's offset; 0 for joints and end effectors).
     """
     X: dict[tuple[int, str], float] = {}
     for idx in model.base_to_tip:
@@ -320,12 +319,7 @@ def layout(model: Any) -> dict[tuple[int, str], float]:
         xb = X[(cut.upstream, cut.upstream_port)]
         X[(sub.index, sub.base_port)] = xb
         for port in sub.tip_ports:
-            if sub.type == "flexible_link":
-                X[(sub.index, port)] = xb + _orientation(sub) * float(sub.params.length)
-            elif sub.type == "rigid_body":
-                X[(sub.index, port)] = xb + float(sub.params.offset(port))
-            else:
-                X[(sub.index, port)] = xb
+            X[(sub.index, port)] = xb + float(sub.type_info.behaviour.tip_offset(sub.params, port))
     return X
 
 
@@ -338,22 +332,10 @@ def _direction_below(model: Any, i: int) -> int:
     todo = _children(model, i)
     while todo:
         c = model.subsystems[todo.pop(0)]
-        if c.type == "flexible_link":
+        if c.type_info.behaviour.beam:
             return _orientation(c)
         todo += _children(model, c.index)
     return 1
-
-
-def _body_extent(sub: Any) -> tuple[float, float]:
-    """Drawn extent of a rigid body relative to B: its tip offsets and B, widened to ``length``."""
-    p = sub.params
-    offs = [0.0] + [float(p.offset(port)) for port in sub.tip_ports]
-    lo, hi = min(offs), max(offs)
-    length = float(getattr(p, "length", 0.0) or 0.0)
-    if hi - lo < length:
-        c = 0.5 * (lo + hi)
-        lo, hi = c - 0.5 * length, c + 0.5 * length
-    return lo, hi
 
 
 def _root_base(model: Any) -> Any:
@@ -438,31 +420,25 @@ def _series_for(result: Any, quantity: str, sub: Any) -> NDArray[np.float64] | N
 def _ports_from_series(result: Any, model: Any, k: NDArray[np.int64]) -> dict[tuple[int, str], NDArray]:
     """Global (w, theta) of every port that the measured signals determine, shape (2, m) each.
 
-    A link's B and T from its y(0), y'(0), y(l), y'(l) (local slopes times its orientation); a rigid body
-    from ``<body>.w``, ``<body>.theta``; a joint's T is its B turned by ``<joint>.q``; the base's port is
-    the base port of what hangs on it.
+    Each type says how its ports move given its own signals (``behaviour.ports_from_signals``: a link's
+    B and T from its y(0), y'(0), y(l), y'(l); a rigid body from its w, theta; a joint's T is its B turned
+    by its q); the base's port is the base port of the first thing hanging on it that knows its own.
     """
-    def sig(name: str) -> NDArray[np.float64] | None:
-        a = result.series.get(name)
-        return None if a is None else np.asarray(a, dtype=float)[k]
+    def signals_of(sub: Any) -> Any:
+        def signal(quantity: str) -> NDArray[np.float64] | None:
+            a = _series_for(result, quantity, sub)
+            return None if a is None else np.asarray(a, dtype=float)[k]
+        return signal
 
-    def own_base(sub: Any) -> NDArray | None:
-        if sub.type == "flexible_link":
-            w, th = (_series_for(result, n, sub) for n in ("y0", "yp0"))
-            if w is None or th is None:
-                return None
-            return np.stack([np.asarray(w, float)[k], _orientation(sub) * np.asarray(th, float)[k]])
-        if sub.type == "rigid_body":
-            w, th = sig(f"{sub.name}.w"), sig(f"{sub.name}.theta")
-            return None if w is None or th is None else np.stack([w, th])
-        return None
+    def ports_of(sub: Any, base: NDArray | None) -> tuple[NDArray | None, dict[str, NDArray]]:
+        return sub.type_info.behaviour.ports_from_signals(sub, base, signals_of(sub))
 
     out: dict[tuple[int, str], NDArray] = {}
     for idx in model.base_to_tip:
         sub = model.subsystems[int(idx)]
         if sub.base_cut < 0:
             for c in _children(model, sub.index):
-                b = own_base(model.subsystems[c])
+                b = ports_of(model.subsystems[c], None)[0]
                 if b is not None:
                     for port in sub.tip_ports:
                         out[(sub.index, port)] = b
@@ -470,52 +446,50 @@ def _ports_from_series(result: Any, model: Any, k: NDArray[np.int64]) -> dict[tu
             continue
         cut = model.cuts[sub.base_cut]
         up = out.get((cut.upstream, cut.upstream_port))
-        b = own_base(sub)
-        b = up if b is None else b
+        own, tips = ports_of(sub, up)
+        b = up if own is None else own
         if b is None:
             continue
         out[(sub.index, sub.base_port)] = b
-        for port in sub.tip_ports:
-            if sub.type == "flexible_link":
-                w, th = (_series_for(result, n, sub) for n in ("yl", "ypl"))
-                if w is not None and th is not None:
-                    out[(sub.index, port)] = np.stack([np.asarray(w, float)[k],
-                                                       _orientation(sub) * np.asarray(th, float)[k]])
-            elif sub.type == "revolute_joint":
-                q = sig(f"{sub.name}.q")
-                if q is None and getattr(sub.params, "locked", False):
-                    q = np.zeros(k.size)
-                if q is not None:
-                    out[(sub.index, port)] = np.stack([b[0], b[1] + q])
-            elif sub.type == "rigid_body":
-                s = float(sub.params.offset(port))
-                out[(sub.index, port)] = np.stack([b[0] + s * b[1], b[1]])
-            else:
-                out[(sub.index, port)] = b
+        for port, motion in tips.items():
+            out[(sub.index, port)] = motion
     return out
+
+
+class _DrawKit:
+    """What a type's ``behaviour.draw`` adds shapes with (joints and bodies; beams come from the meshes)."""
+
+    def __init__(self, model: Any, px: dict, ports: dict, notes: list[str]) -> None:
+        self.model, self.px, self.ports, self.notes = model, px, ports, notes
+        self.joints: list[JointShapes] = []
+        self.bodies: list[BodyShapes] = []
+
+    def joint(self, sub: Any, *, locked: bool) -> None:
+        """A hinge drawn at its B, turned by the slope jump from its B to its first tip port."""
+        B, T = self.ports.get((sub.index, sub.base_port)), self.ports.get((sub.index, sub.tip_ports[0]))
+        if B is None or T is None:
+            self.notes.append(f"joint {sub.name}: its angle is not known from the run; not drawn")
+            return
+        self.joints.append(JointShapes(sub.name, sub.index, self.px[(sub.index, sub.base_port)],
+                                       _direction_below(self.model, sub.index), B[0].copy(), B[1].copy(),
+                                       T[1].copy(), locked))
+
+    def body(self, sub: Any, lo: float, hi: float) -> None:
+        """A rigid body drawn from ``lo`` to ``hi`` [m] about its B, moving with B."""
+        B = self.ports.get((sub.index, sub.base_port))
+        if B is None:
+            self.notes.append(f"rigid body {sub.name}: its motion is not known from the run; not drawn")
+            return
+        self.bodies.append(BodyShapes(sub.name, sub.index, self.px[(sub.index, sub.base_port)], lo, hi,
+                                      B[0].copy(), B[1].copy()))
 
 
 def _joints_bodies(model: Any, px: dict, ports: dict, notes: list[str]
                    ) -> tuple[list[JointShapes], list[BodyShapes]]:
-    joints, bodies = [], []
+    kit = _DrawKit(model, px, ports, notes)
     for sub in model.subsystems:
-        if sub.type == "revolute_joint":
-            B, T = ports.get((sub.index, sub.base_port)), ports.get((sub.index, sub.tip_ports[0]))
-            if B is None or T is None:
-                notes.append(f"joint {sub.name}: its angle is not known from the run; not drawn")
-                continue
-            joints.append(JointShapes(sub.name, sub.index, px[(sub.index, sub.base_port)],
-                                      _direction_below(model, sub.index), B[0].copy(), B[1].copy(),
-                                      T[1].copy(), bool(getattr(sub.params, "locked", False))))
-        elif sub.type == "rigid_body":
-            B = ports.get((sub.index, sub.base_port))
-            if B is None:
-                notes.append(f"rigid body {sub.name}: its motion is not known from the run; not drawn")
-                continue
-            lo, hi = _body_extent(sub)
-            bodies.append(BodyShapes(sub.name, sub.index, px[(sub.index, sub.base_port)], lo, hi,
-                                     B[0].copy(), B[1].copy()))
-    return joints, bodies
+        sub.type_info.behaviour.draw(sub, kit)
+    return kit.joints, kit.bodies
 
 
 def _base_frame(model: Any, ports: dict, m: int, notes: list[str]) -> tuple[NDArray, NDArray]:
@@ -579,9 +553,10 @@ def robot_frames(result: Any, rate_hz: float = 60.0) -> Frames:
         from vdcgraph.fem.hermite import hermite_basis
 
         links = []
-        flex = model.of_type("flexible_link")
-        for sub in flex:
-            ends = [_series_for(result, n, sub) for n in ("y0", "yp0", "yl", "ypl")]
+        for sub in model.subsystems:
+            if not sub.type_info.behaviour.beam:
+                continue
+            ends = [_series_for(result, n, sub) for n in sub.type_info.behaviour.sensors(sub.params)]
             if any(e is None for e in ends):
                 continue
             L = float(sub.params.length)
