@@ -87,28 +87,22 @@ def steps(duration: float, dt: float) -> float:
     return math.floor(ratio + 1e-9) + 1.0 if math.isfinite(ratio) else math.inf
 
 
-def plant_coordinates(subsystems: Mapping[str, tuple[str, Any]], elements: int) -> tuple[int, int]:
+def plant_coordinates(subsystems: Mapping[str, tuple[Any, Any]], elements: int) -> tuple[int, int]:
     """``(n_z, n_rigid)``: plant coordinates and rigid-body modes of a robot, without assembling it.
 
-    ``subsystems`` maps names to ``(type name, params)``. It counts what
-    :func:`vdcgraph.plant.assembly.assemble` creates: 2 per free base, 1 per pivot, 1 per unlocked joint
-    (those are the rigid-body modes), 2 per element of each flexible link (the flexible ones).
+    ``subsystems`` maps names to ``(type, params)`` (:func:`subsystem_table`). Each type counts what it adds
+    in :func:`vdcgraph.plant.assembly.assemble` (``behaviour.plant_coordinates``: 2 per free base, 1 per
+    pivot, 1 per unlocked joint, which are the rigid-body modes; 2 per element of each flexible link).
     """
     n_z = n_rigid = 0
-    for type_name, p in subsystems.values():
-        if type_name == "base":
-            k = {"free": 2, "pivot": 1}.get(getattr(p, "actuation", "free"), 0)
-            n_z += k
-            n_rigid += k
-        elif type_name == "revolute_joint" and not getattr(p, "locked", False):
-            n_z += 1
-            n_rigid += 1
-        elif type_name == "flexible_link":
-            n_z += 2 * elements
+    for t, p in subsystems.values():
+        z, r = t.behaviour.plant_coordinates(p, elements)
+        n_z += z
+        n_rigid += r
     return n_z, n_rigid
 
 
-def run_bytes(n_steps: float, subsystems: Mapping[str, tuple[str, Any]], n_z: int, *,
+def run_bytes(n_steps: float, subsystems: Mapping[str, tuple[Any, Any]], n_z: int, *,
               audit: bool = False, loads: int = 0) -> float:
     """Estimated memory of a run's logs [bytes]: 8 bytes x steps x numbers kept per step.
 
@@ -121,7 +115,7 @@ def run_bytes(n_steps: float, subsystems: Mapping[str, tuple[str, Any]], n_z: in
     """
     per_step = 72 * len(subsystems) + 4 * n_z + 6 * loads
     if audit:
-        sections = sum(int(getattr(p, "sections", 0)) for t, p in subsystems.values() if t == "flexible_link")
+        sections = sum(int(getattr(p, "sections", 0) or 0) for _, p in subsystems.values())  # a link's N
         per_step += 500 * len(subsystems) + 2 * sections
     return 8.0 * n_steps * per_step
 
@@ -184,14 +178,14 @@ def check_limits(sections: Mapping[str, Any], nodes: Mapping[str, YNode | None],
                   f"{what}, dt {fmt(sim.dt)} s; shorten the run or lengthen dt)")
 
 
-def subsystem_table(entries: Any) -> dict[str, tuple[str, Any]]:
-    """``name -> (type name, params)`` of a description's or a model's subsystems (INVALID params kept)."""
-    out: dict[str, tuple[str, Any]] = {}
+def subsystem_table(entries: Any) -> dict[str, tuple[Any, Any]]:
+    """``name -> (type, params)`` of a description's or a model's subsystems (INVALID params kept; a subsystem
+    of unknown type left out). ``type`` is the :class:`~vdcgraph.subsystems.SubsystemType`."""
+    out: dict[str, tuple[Any, Any]] = {}
     for s in entries:
-        t = getattr(s, "type", None)
-        name = t if isinstance(t, str) else getattr(t, "name", None)
-        if name is None:
+        t = getattr(s, "type_info", None) or getattr(s, "type", None)
+        if t is None or isinstance(t, str):
             continue
-        out[s.name] = (name, s.params)
+        out[s.name] = (t, s.params)
     return out
 

@@ -80,6 +80,10 @@ class BaseBehaviour(Behaviour):
     def inputs(self, params: BaseParams) -> tuple[str, ...]:
         return {"free": ("f_B", "m_B"), "pivot": ("m_B",), "clamped": ()}[params.actuation]
 
+    def plant_coordinates(self, params: Any, elements: int) -> tuple[int, int]:
+        k = {"free": 2, "pivot": 1}.get(getattr(params, "actuation", "free"), 0)
+        return k, k
+
     def assemble(self, sub: Any, kit: Any) -> None:
         a = sub.params.actuation
         w = kit.new() if a == "free" else {}

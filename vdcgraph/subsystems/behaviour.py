@@ -87,6 +87,11 @@ class Behaviour:
         :class:`vdcgraph.plant.assembly.AssemblyKit`)."""
         raise NotImplementedError(f"the plant has no model of subsystem {sub.name!r} yet")
 
+    def plant_coordinates(self, params: Any, elements: int) -> tuple[int, int]:
+        """``(coordinates, rigid-body modes)`` its ``assemble`` adds, for the size limits at validate time
+        (``params`` may be INVALID: read it with ``getattr`` defaults)."""
+        return 0, 0
+
     # ---- VDC law (vdcgraph.control.solver) -----------------------------------------------------------------
     has_law: bool = False
 

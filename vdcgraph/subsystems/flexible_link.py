@@ -81,6 +81,9 @@ class FlexibleLinkBehaviour(Behaviour):
     def large_motion_sensors(self, params: FlexibleLinkParams) -> tuple[str, ...]:
         return LINK_SENSORS  # in its body frame (vdcgraph.graph.signals)
 
+    def plant_coordinates(self, params: Any, elements: int) -> tuple[int, int]:
+        return 2 * elements, 0
+
     def assemble(self, sub: Any, kit: Any) -> None:
         # Nodal DOFs (w_0, theta_0, ..., w_n, theta_n) in the link's local frame: the base pair is the base
         # port's rows (lateral displacement shared, slope times the orientation), the rest new coordinates.

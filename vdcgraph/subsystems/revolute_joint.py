@@ -87,6 +87,9 @@ class RevoluteJointBehaviour(Behaviour):
     def inputs(self, params: RevoluteJointParams) -> tuple[str, ...]:
         return () if params.locked else ("tau",)
 
+    def plant_coordinates(self, params: Any, elements: int) -> tuple[int, int]:
+        return (0, 0) if getattr(params, "locked", False) else (1, 1)
+
     def assemble(self, sub: Any, kit: Any) -> None:
         w_b, th_b = kit.base_rows(sub)
         if sub.params.locked:
