@@ -89,3 +89,12 @@ def test_every_exemption_still_has_dispatch():
     for rel in EXEMPT:
         paths = sorted((PKG / rel).rglob("*.py")) if rel.endswith("/") else [PKG / rel]
         assert any(_dispatch(ast.parse(p.read_text())) for p in paths), f"{rel} is clean now: drop its exemption"
+
+
+def test_one_copy_of_the_hermite_element_matrices():
+    """The consistent mass (rho h / 420 [156 22h 54 -13h ...]) and the bending stiffness are written once, in
+    fem/hermite.py; plant, solver, viewer and audit import them (issue 11, item 4)."""
+    marks = ("420.0", "156.0", "156 ", "/ 420")
+    holders = sorted(p.relative_to(PKG).as_posix() for p in PKG.rglob("*.py")
+                     if any(m in p.read_text() for m in marks))
+    assert holders == ["fem/hermite.py"], holders
