@@ -175,7 +175,7 @@ def test_end_effector_budget_holds_the_integral_terms(robust1):
 def test_integral_term_with_the_wrong_sign_fails_the_end_effector_budget(monkeypatch):
     """A law that subtracts its integral term (f_Tr = k_fv e - k_fI int e) while the accounting says
     +1/2 k_fI (int e)^2 is caught at the end effector's budget."""
-    import vdcgraph.control.solver as ctl
+    import vdcgraph.subsystems.end_effector as ctl  # the type owns its law (49)-(50)
 
     def wrong(p, e_f, e_m, int_f, int_m):
         return p.k_fv * e_f - p.k_fI * int_f, p.k_mv * e_m - p.k_mI * int_m
