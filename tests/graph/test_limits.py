@@ -89,3 +89,14 @@ def test_validate_reports_a_limit_with_exit_2(tmp_path, capsys):
     assert main(["validate", str(p)]) == 2
     err = capsys.readouterr().err
     assert "controller.tip_lowpass" in err and "Traceback" not in err
+
+
+def test_a_joint_damper_above_nyquist_is_refused_where_it_is_written():
+    """As controller.base_damper's: the joint damper's low-pass is sampled at dt (before: accepted, and its
+    pole exp(-2 pi f_c dt) taken for a cutoff the sampled loop cannot have)."""
+    from tests.conftest import ROBOTS
+
+    text = (ROBOTS / "two_link_arm.yaml").read_text().replace("cutoff: 10.0}   # 4 x", "cutoff: 600.0}   # 4 x")
+    (line,) = _errors(text)
+    assert line.startswith(f"x.yaml:{_line_of(text, '600.0')}:") and "subsystems.joint" in line
+    assert "Nyquist" in line and "(got 600)" in line

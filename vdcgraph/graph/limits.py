@@ -51,6 +51,8 @@ class LimitKit:
         The task's end effector.
     propagation : str
         ``controller.propagation`` (``"marching"`` or ``"series"``).
+    dt : float
+        Control period [s].
     """
 
     def __init__(self, model: Any, end_effector: Any) -> None:
@@ -58,6 +60,7 @@ class LimitKit:
         self.subsystems = model.subsystems
         self.end_effector = end_effector
         self.propagation = model.controller.propagation
+        self.dt = float(model.simulation.dt)
         self._path = set()
         i = end_effector.index
         while i >= 0:

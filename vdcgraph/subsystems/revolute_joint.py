@@ -111,6 +111,15 @@ class RevoluteJointBehaviour(Behaviour):
         return kit.joint(axis=1, k_q=float(p.k_q), lambda_q=float(p.lambda_q), damper=p.damper,
                          meas=(kit.sensor("q"),))
 
+    def limits(self, sub: Any, kit: Any) -> list[tuple[str, str]]:
+        # The damper's low-pass is sampled at the control period, like controller.base_damper's.
+        cutoff = getattr(sub.params.damper, "cutoff", None)
+        nyquist = 0.5 / kit.dt
+        if sub.params.locked or cutoff is None or cutoff < nyquist:
+            return []
+        return [(f"subsystems.{sub.name}.damper.cutoff", f"must be below the Nyquist frequency 1/(2 dt) = "
+                                                         f"{nyquist:g} Hz (got {cutoff:g})")]
+
     def ports_from_signals(self, sub: Any, base: Any, signal: Any) -> tuple[Any, dict[str, Any]]:
         if base is None:
             return None, {}
