@@ -371,14 +371,15 @@ def _check_disturbance_ports(desc: RobotDescription, types: Mapping[str, Any], c
 
 def check_open_loop_names(ctrl: OpenLoopControllerConfig, types: Mapping[str, Any], params: Mapping[str, Any],
                           node: YNode | None, ctx: Context) -> None:
-    """Every name under ``controller.torques`` is an unlocked joint, under ``controller.bodies`` an actuated
-    rigid body."""
-    for key, want, ok, what in (
-        ("torques", "revolute_joint", lambda p: not getattr(p, "locked", False), "unlocked revolute joint"),
-        ("bodies", "rigid_body", lambda p: bool(getattr(p, "actuated", False)), "actuated rigid body"),
-    ):
+    """Every name under ``controller.torques`` takes a torque ``tau`` (an unlocked joint), under
+    ``controller.bodies`` a force ``f`` and moment ``m`` (an actuated rigid body): what its type's
+    ``behaviour.inputs`` says (the open-loop driver maps them by these quantities)."""
+    def takes(t: Any, p: Any, quantity: str) -> bool:
+        return p is not None and p is not INVALID and quantity in t.behaviour.inputs(p)
+
+    for key, quantity, what in (("torques", "tau", "unlocked revolute joint"), ("bodies", "f", "actuated rigid body")):
         sub = node.items.get(key) if isinstance(node, YMap) else None
-        fits = [n for n, t in types.items() if t.name == want and ok(params.get(n))]
+        fits = [n for n, t in types.items() if takes(t, params.get(n), quantity)]
         for name in getattr(ctrl, key):
             where = sub.key_location(name) if isinstance(sub, YMap) and name in sub.items else sub
             path = f"controller.{key}.{name}"
