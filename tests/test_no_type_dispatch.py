@@ -22,7 +22,6 @@ EXEMPT = {
     "viz/large_motion_view.py": "owned by issue 14/15/16 work in progress (large-motion viewer)",
     "analysis/": "owned by issue 14/15/16 work in progress (another helper rewrites the audit)",
     "simulation/runner.py": "of_type('end_effector') in the summary: owned by the step-loop speed helper now",
-    "viz/rerun_log.py": "the Rerun log's drawing of ports and tips: not in this change's files (next: behaviour.draw)",
 }
 
 

@@ -54,11 +54,14 @@ class Behaviour:
         The large-motion VDC law (frames that turn) handles it.
     bare_inputs : bool
         Its inputs are named by the bare quantity (``f_B``), not ``<subsystem>.<quantity>``.
+    plot_tab : str
+        Where viewers plot its own signals: ``"Link ends"``, ``"Joint"`` (the joint plots), ``"Rigid bodies"``.
     """
 
     sensor_order: int = 0
     input_order: int = 0
     bare_inputs: bool = False
+    plot_tab: str = ""
     units: ClassVar[dict[str, str]] = {}
     beam: bool = False
     hosts_appendages: bool = False

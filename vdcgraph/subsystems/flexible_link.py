@@ -73,6 +73,7 @@ class FlexibleLinkBehaviour(Behaviour):
     units: ClassVar[dict[str, str]] = {"y0": "m", "yp0": "rad", "yl": "m", "ypl": "rad"}
     beam = True
     has_law = True
+    plot_tab = "Link ends"
     large_motion_law = True
 
     def sensors(self, params: FlexibleLinkParams) -> tuple[str, ...]:

@@ -74,6 +74,7 @@ class RevoluteJointBehaviour(Behaviour):
     input_order = 1
     units: ClassVar[dict[str, str]] = {"q": "rad", "qd": "rad/s", "tau": "N m"}
     has_law = True
+    plot_tab = "Joint"
 
     def rigid_cut(self, params: RevoluteJointParams) -> bool:
         return bool(params.locked)

@@ -102,6 +102,7 @@ class RigidBodyBehaviour(Behaviour):
              "omega": "rad/s"}
     hosts_appendages = True
     has_law = True
+    plot_tab = "Rigid bodies"
 
     def sensors(self, params: RigidBodyParams) -> tuple[str, ...]:
         return ("w", "theta")

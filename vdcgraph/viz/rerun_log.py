@@ -342,7 +342,7 @@ def _log_robot(rr: Any, np: Any, stream: Any, result: Any, frames: Any, scale: f
     # End effectors: actual tip marker at the tip of their link; the task's one gets the desired tip.
     task_ee = getattr(getattr(model, "task", None), "end_effector", None)
     for s in model.subsystems:
-        if s.type != "end_effector" or s.parent not in tip_of:
+        if not s.type_info.carries_task or s.parent not in tip_of:
             continue
         xt, yt = tip_of[s.parent]
         P = np.stack([np.full(yt.size, xt), to_screen(yt)], axis=1).astype(np.float32)
@@ -370,7 +370,7 @@ def _log_robot(rr: Any, np: Any, stream: Any, result: Any, frames: Any, scale: f
     # Bases: a box, the force as an arrow, the moment as an arc (left of the robot, or at its port when
     # the robot extends on both sides of it).
     for s in model.subsystems:
-        if s.type != "base":
+        if s.base_cut >= 0:  # the root: the base
             continue
         cx = -hx if x_lo >= -1e-12 else 0.0
         cy = frames.base_y
@@ -543,7 +543,7 @@ def _series_groups(model: Any, frames: Any, names: list[str]) -> list[tuple[str,
     if task_ee in subs and subs[task_ee].parent >= 0:
         tip_link = model.subsystems[subs[task_ee].parent].name
     for s in model.subsystems:
-        if s.type == "flexible_link" and s.parent >= 0 and model.subsystems[s.parent].base_cut < 0:
+        if s.type_info.behaviour.beam and s.parent >= 0 and model.subsystems[s.parent].base_cut < 0:
             root_link = s.name
     groups: list[tuple[str, list[str]]] = []
     used: set[str] = set()
@@ -555,17 +555,15 @@ def _series_groups(model: Any, frames: Any, names: list[str]) -> list[tuple[str,
         own = owner(nm)
         if own is None:
             return True
-        kind = subs[own].type if own in subs else None
+        tab = subs[own].type_info.behaviour.plot_tab if own in subs else None  # where its type's signals go
         if title.startswith("Tip "):
             return own == tip_link
         if title == "Base motion":
             return own == root_link
         if title.startswith("Joint"):
-            return kind == "revolute_joint"
-        if title == "Rigid bodies":
-            return kind == "rigid_body"
-        if title == "Link ends":
-            return kind == "flexible_link"
+            return tab == "Joint"
+        if title in ("Rigid bodies", "Link ends"):
+            return tab == title
         return True
 
     for title, shorts in _PLOTS + _JOINT_PLOTS + _TABS:
