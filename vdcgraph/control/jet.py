@@ -10,7 +10,8 @@ docs/theory.md section 3b (jet filter paragraph). The all-pole low-pass
 
 so the states *are* the filtered signal z = H u and its first m-1 derivatives, and the m-th follows
 from the state equation. The coefficients are Bessel's (``scipy.signal.bessel(m, 2 pi f_c,
-analog=True, norm='mag')``: -3 dB at f_c, nearly constant group delay), and (J2) is discretized
+analog=True, norm='mag')``: -3 dB at f_c, nearly constant group delay; :func:`bessel_denominator`
+computes them without scipy.signal), and (J2) is discretized
 exactly for a zero-order-hold input at the control period dT (matrix exponential of the augmented
 matrix): ``x_(k+1) = Ad x_k + Bd u_k``.
 
@@ -42,10 +43,60 @@ from dataclasses import dataclass, field
 
 import numpy as np
 import scipy.linalg
-import scipy.signal
 from numpy.typing import NDArray
 
-__all__ = ["JetFilter", "jet_filter"]
+__all__ = ["JetFilter", "bessel_closed_form", "bessel_denominator", "jet_filter"]
+
+
+def bessel_denominator(m: int, cutoff_rad: float) -> NDArray[np.float64]:
+    """Monic denominator ``[1, alpha_(m-1), ..., alpha_0]`` (descending powers of s) of the order-m Bessel
+    low-pass with its -3 dB point at ``cutoff_rad`` [rad/s]: ``scipy.signal.bessel(m, cutoff_rad,
+    analog=True, norm="mag")[1]``, without importing scipy.signal (0.46 s).
+
+    For the tabulated orders (:mod:`vdcgraph.control._bessel_poles`, m <= 22) it repeats scipy's arithmetic
+    on scipy's prototype poles (scale them by the cutoff, multiply out ``prod (s - p_i)``), so the
+    coefficients are scipy's to the bit; other orders use :func:`bessel_closed_form` (equal to ~1e-14).
+    """
+    from vdcgraph.control._bessel_poles import BESSEL_POLES
+
+    poles = BESSEL_POLES.get(int(m))
+    if poles is None:
+        return bessel_closed_form(m, cutoff_rad)
+    p = float(cutoff_rad) * np.array(poles, dtype=np.complex128)  # scipy's lp2lp_zpk
+    a = np.ones((1,), dtype=np.complex128)
+    for z in p:  # scipy's zpk2tf: the product of (s - p_i), in the poles' order
+        a = np.convolve(a, np.stack((np.ones_like(z), -z)), mode="full")
+    return np.array(a.real, copy=True) / a.real[0]
+
+
+def bessel_closed_form(m: int, cutoff_rad: float) -> NDArray[np.float64]:
+    """:func:`bessel_denominator` from the closed form of the reverse Bessel polynomial.
+
+    ``theta_m(s) = sum_k a_k s^k`` with ``a_k = (2m - k)! / (2^(m-k) k! (m-k)!)`` (exact integers) gives
+    ``H(s) = a_0 / theta_m(s)`` with unit delay; its -3 dB frequency ``w_c`` (``|theta_m(j w_c)| = sqrt(2)
+    a_0``, found by bisection: ``|theta_m(j w)|`` rises monotonically) is moved to ``cutoff_rad`` by
+    ``s -> s w_c / cutoff_rad``.
+    """
+    f = math.factorial
+    a = [f(2 * m - k) // (2 ** (m - k) * f(k) * f(m - k)) for k in range(m + 1)]  # ascending, exact
+    desc = np.array(a[::-1], dtype=float)
+    target = 2.0 * float(a[0]) ** 2
+
+    def excess(w: float) -> float:
+        return float(abs(np.polyval(desc, 1j * w)) ** 2 - target)
+
+    lo, hi = 0.0, 1.0
+    while excess(hi) < 0.0:
+        hi *= 2.0
+    while hi - lo > 4e-16 * hi:
+        mid = 0.5 * (lo + hi)
+        if excess(mid) < 0.0:
+            lo = mid
+        else:
+            hi = mid
+    scale = 0.5 * (lo + hi) / cutoff_rad  # s -> s w_c / cutoff
+    c = np.array(a, dtype=float) * scale ** np.arange(m + 1)
+    return (c / c[-1])[::-1]
 
 
 @dataclass(frozen=True, eq=False)
@@ -189,9 +240,7 @@ def jet_filter(order: int, cutoff: float, dT: float) -> JetFilter:
     m = int(order)
     # (J1): only the denominator is used; the numerator is alpha_0 by construction (unity DC gain),
     # which is also what scipy returns for a Bessel low-pass.
-    _, den = scipy.signal.bessel(m, 2.0 * math.pi * cutoff, btype="low", analog=True, norm="mag")
-    den = np.asarray(den, dtype=float)
-    den = den / den[0]  # monic: [1, alpha_(m-1), ..., alpha_0]
+    den = bessel_denominator(m, 2.0 * math.pi * cutoff)  # monic: [1, alpha_(m-1), ..., alpha_0]
     alpha = den[::-1][:m].copy()  # [alpha_0, ..., alpha_(m-1)]
     A = np.zeros((m, m))
     A[:-1, 1:] = np.eye(m - 1)

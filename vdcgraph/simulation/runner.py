@@ -41,6 +41,7 @@ def simulate(
     observer: Callable[[int, np.ndarray, np.ndarray, np.ndarray, np.ndarray], None] | None = None,
     rerun: Any = None,
     realtime: float | None = None,
+    engine: str = "reference",
 ) -> SimulationResult:
     """Run the closed loop (or the open-loop driver) of a robot.
 
@@ -73,6 +74,12 @@ def simulate(
     realtime : float, optional
         Pace the loop so that simulated time advances at ``realtime`` x wall time (1: true speed);
         default: as fast as possible.
+    engine : {"auto", "reference", "lifted"}
+        ``"reference"``: the loop one sample at a time, the definition. ``"lifted"``: the linear closed loop
+        as one LTI map stepped in blocks (:mod:`vdcgraph.simulation.lifted`; the same results to round-off,
+        an error where it does not apply). ``"auto"`` (default): lifted where it applies (a linear plant and
+        controller, no quantization, no observer, ``rerun`` or ``realtime``), else the reference loop; a
+        lifted run that trips the divergence guard is run again by the reference loop.
 
     Returns
     -------
@@ -94,13 +101,13 @@ def simulate(
     with np.errstate(over="ignore", invalid="ignore", divide="ignore"):
         return _simulate(model, duration, progress=progress, snapshot_every=snapshot_every, plant=plant,
                          controller=controller, ideal_sensors=ideal_sensors, observer=observer, rerun=rerun,
-                         realtime=realtime)
+                         realtime=realtime, engine=engine)
 
 
 def _simulate(model: Any, duration: float | None, *, progress: Callable[[int, int], None] | None,
               snapshot_every: int | None, plant: Any, controller: Any, ideal_sensors: bool,
               observer: Callable[[int, np.ndarray, np.ndarray, np.ndarray, np.ndarray], None] | None,
-              rerun: Any = None, realtime: float | None = None) -> SimulationResult:
+              rerun: Any = None, realtime: float | None = None, engine: str = "auto") -> SimulationResult:
     dt = float(model.simulation.dt)
     T = float(model.simulation.duration if duration is None else duration)
     if not (math.isfinite(T) and T > 0) or steps(T, dt) > MAX_STEPS:
@@ -117,18 +124,14 @@ def _simulate(model: Any, duration: float | None, *, progress: Callable[[int, in
     noise = sensors.noise(n) if noisy else None
     load_G, load_values = _disturbances(model, P, t)
     loads_in_step = load_G is None and load_values.shape[1] > 0
-    n_u = len(P.input_names)
-    u_all = np.zeros(n_u + load_values.shape[1])
     x = P.initial_state()
     s = C.initial_state(P.measure(x))
     meas_log = np.zeros((n, len(P.sensor_names)))
     ctrl_log = np.zeros((n, len(names)))
-    u = np.zeros(len(P.input_names))
     snaps_k: list[int] = []
     snaps_x: list[np.ndarray] = []
     snaps_s: list[np.ndarray] = []
     limit = _EXPLODE_LENGTHS * sum(m.length for m in P.assembly.links)
-    report = max(1, n // 100)
     live = None
     if rerun is not None:
         from vdcgraph.viz.rerun_live import LiveLogger
@@ -137,6 +140,111 @@ def _simulate(model: Any, duration: float | None, *, progress: Callable[[int, in
         live.start(LiveRun(model, P, C, t, ref, meas_log, ctrl_log, names))
     observer = _chain(observer, live, _Pacer(realtime, dt) if realtime else None)
     t0 = time.perf_counter()
+    fast = None
+    if engine not in ("auto", "reference", "lifted"):
+        raise ValueError(f"engine must be 'auto', 'reference' or 'lifted' (got {engine!r})")
+    if engine != "reference" and observer is None and not (noisy and sensors.quantization > 0.0):
+        fast = _lifted_loop(P, C, x, s, ref, noise if noisy else None, load_G, load_values, len(names),
+                            meas_log, ctrl_log, limit, progress, snapshot_every)
+    if engine == "lifted" and fast is None:
+        raise ValueError("engine 'lifted' needs a linear plant and controller, no quantization, no observer "
+                         "and no divergence")
+    diverged_at: float | None = None
+    why = ""
+    if fast is not None:
+        k_end, snaps = fast
+        interrupted = k_end < n
+        for k, xk, sk in snaps:
+            snaps_k.append(k)
+            snaps_x.append(xk)
+            snaps_s.append(sk)
+    else:  # the reference loop: the definition (and what runs a nonlinear plant, an observer, quantization)
+        k_end, interrupted, diverged_at, why = _step_loop(
+            P, C, x, s, ref, noise if noisy else None, sensors, load_G, load_values, loads_in_step, meas_log,
+            ctrl_log, limit, dt, observer, progress, snapshot_every, snaps_k, snaps_x, snaps_s)
+    wall = time.perf_counter() - t0
+    if progress is not None:
+        progress(k_end, n)
+    t = t[:k_end]
+    series = LiveRun(model, P, C, t, ref, meas_log, ctrl_log, names).series(0, k_end)
+    summary = _summary(model, t, series, wall, diverged_at, why, T, dt, P.input_names, _tip_link_prefix(P))
+    if getattr(model.plant, "model", "small_motion") != "small_motion":
+        summary.update(_pose_summary(model, series))
+    summary["interrupted"] = interrupted
+    if noisy and not interrupted:  # an interrupted run was asked to stop: no noise-free twin
+        clean = simulate(model, duration=T, plant=P, controller=C, ideal_sensors=True,  # no observer: a twin
+                         engine="reference" if engine == "reference" else "auto")
+        m = min(clean.t.size, t.size)
+        for name in P.input_names:  # every actuator command: base force and moment, joint torques
+            if name in series:
+                d = series[name][:m] - clean.series[name][:m]
+                summary[f"command_noise_rms_{name}"] = float(np.sqrt(np.mean(d**2))) if m else 0.0
+        summary["sensor_noise_std"] = dict(zip(P.sensor_names, map(float, sensors.std)))
+    snapshots: dict[str, np.ndarray] = {}
+    if snaps_k:
+        snapshots = {"k": np.array(snaps_k), "x": np.array(snaps_x), "s": np.array(snaps_s)}
+    result = SimulationResult(t=t, series=series, summary=summary, snapshots=snapshots,
+                              plant=P, controller=C, model=model)
+    if live is not None:
+        live.finish(result)
+    return result
+
+
+def _lifted_loop(P: Any, C: Any, x: np.ndarray, s: np.ndarray, ref: np.ndarray, noise: np.ndarray | None,
+                 load_G: np.ndarray | None, load_values: np.ndarray, n_log: int, meas_log: np.ndarray,
+                 ctrl_log: np.ndarray, limit: float, progress: Any,
+                 snapshot_every: int | None) -> tuple[int, list[Any]] | None:
+    """The linear closed loop in blocks (:mod:`vdcgraph.simulation.lifted`): ``(k_end, snapshots)``, or None
+    where it does not apply or the run trips the divergence guard (the reference loop then runs it)."""
+    from vdcgraph.simulation import lifted
+
+    sys = lifted.joint_system(P, C, load_G, n_log)
+    if sys is None:
+        return None
+    n = meas_log.shape[0]
+    n_y, n_u = sys.n_meas, sys.n_u
+    parts = [ref.reshape(n, -1), noise if noise is not None else np.zeros((n, n_y))]
+    if sys.n_load:
+        parts.append(load_values)
+    V = np.hstack(parts)
+    cols = np.flatnonzero(np.any(V != 0.0, axis=0))  # inputs that stay 0 over the run cost nothing
+    lf = lifted.lift(sys, cols)
+    if not lf.finite:
+        return None
+    n_pad = -(-n // lf.L) * lf.L
+    Vu = np.zeros((n_pad, cols.size))
+    Vu[:n] = V[:, cols]
+    Gu = np.ascontiguousarray(sys.Gam[:, cols])
+
+    def step_one(w: np.ndarray, k: int) -> np.ndarray:
+        return sys.Phi @ w + Gu @ Vu[k]
+
+    out = np.empty((n, lf.n_z))
+    with interrupts.polling():
+        k_end, snaps = lifted.run(lf, np.concatenate([x, s]), Vu, n, out, stop=interrupts.requested,
+                                  progress=progress, snapshot_every=snapshot_every, n_plant=sys.n_plant,
+                                  step_one=step_one)
+    y, u = out[:k_end, :n_y], out[:k_end, n_y : n_y + n_u]
+    finite_u = np.ones(k_end, dtype=bool) if n_u == 0 else (np.abs(u[:, 0]) < math.inf) & (np.abs(u[:, -1]) < math.inf)
+    if not (finite_u & (np.abs(y).max(axis=1, initial=0.0) < limit)).all():  # NaN compares False
+        return None
+    meas_log[:k_end] = y
+    ctrl_log[:k_end] = out[:k_end, n_y + n_u :]
+    return k_end, snaps
+
+
+def _step_loop(P: Any, C: Any, x: np.ndarray, s: np.ndarray, ref: np.ndarray, noise: np.ndarray | None,
+               sensors: Any, load_G: np.ndarray | None, load_values: np.ndarray, loads_in_step: bool,
+               meas_log: np.ndarray, ctrl_log: np.ndarray, limit: float, dt: float, observer: Any,
+               progress: Any, snapshot_every: int | None, snaps_k: list[int], snaps_x: list[np.ndarray],
+               snaps_s: list[np.ndarray]) -> tuple[int, bool, float | None, str]:
+    """The reference loop, one sample at a time: ``(k_end, interrupted, diverged_at, why)``."""
+    n = meas_log.shape[0]
+    noisy = noise is not None
+    report = max(1, n // 100)
+    n_u = len(P.input_names)
+    u_all = np.zeros(n_u + load_values.shape[1])
+    u = np.zeros(n_u)
     measure, step, cstep = P.measure, P.step, C.step
     stop = interrupts.requested
     diverged_at: float | None = None
@@ -176,31 +284,7 @@ def _simulate(model: Any, duration: float | None, *, progress: Callable[[int, in
                 x += load_G @ load_values[k]  # external loads: the plant feels them, the controller does not
             if progress is not None and k % report == 0:
                 progress(k, n)
-    wall = time.perf_counter() - t0
-    if progress is not None:
-        progress(k_end, n)
-    t = t[:k_end]
-    series = LiveRun(model, P, C, t, ref, meas_log, ctrl_log, names).series(0, k_end)
-    summary = _summary(model, t, series, wall, diverged_at, why, T, dt, P.input_names, _tip_link_prefix(P))
-    if getattr(model.plant, "model", "small_motion") != "small_motion":
-        summary.update(_pose_summary(model, series))
-    summary["interrupted"] = interrupted
-    if noisy and not interrupted:  # an interrupted run was asked to stop: no noise-free twin
-        clean = simulate(model, duration=T, plant=P, controller=C, ideal_sensors=True)  # no observer: a twin
-        m = min(clean.t.size, t.size)
-        for name in P.input_names:  # every actuator command: base force and moment, joint torques
-            if name in series:
-                d = series[name][:m] - clean.series[name][:m]
-                summary[f"command_noise_rms_{name}"] = float(np.sqrt(np.mean(d**2))) if m else 0.0
-        summary["sensor_noise_std"] = dict(zip(P.sensor_names, map(float, sensors.std)))
-    snapshots: dict[str, np.ndarray] = {}
-    if snaps_k:
-        snapshots = {"k": np.array(snaps_k), "x": np.array(snaps_x), "s": np.array(snaps_s)}
-    result = SimulationResult(t=t, series=series, summary=summary, snapshots=snapshots,
-                              plant=P, controller=C, model=model)
-    if live is not None:
-        live.finish(result)
-    return result
+    return k_end, interrupted, diverged_at, why
 
 
 @dataclass

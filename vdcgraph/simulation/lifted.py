@@ -1,0 +1,256 @@
+"""The sampled closed loop of a linear plant and a linear controller as one LTI map, stepped in blocks.
+
+With the small-motion plant (exact zero-order hold of its modal oscillators, ``x+ = Ad x + Bd u``,
+``y = C q``) and a controller compiled to one matrix (``[s+; u; log] = M [s; y; r]``,
+:mod:`vdcgraph.control.linear`), one sample maps the joint state ``w = [x; s]`` and the known inputs
+``v_k = [r_k; n_k; d_k]`` (reference, sensor noise, external loads) linearly:
+
+    w_(k+1) = Phi w_k + Gam v_k,        z_k = H w_k + J v_k,        z = [y_measured; u; log]       (L1)
+
+(docs/theory.md, "Speed"). Lifting (L1) over a block of L samples,
+
+    w_(b+1) = Phi^L w_b + R V_b,        Z_b = O w_b + T V_b                                            (L2)
+
+with ``O = [H; H Phi; ...; H Phi^(L-1)]``, ``R = [Phi^(L-1) Gam, ..., Gam]`` and T the block lower-triangular
+Toeplitz matrix of the Markov parameters ``J, H Gam, H Phi Gam, ...``, leaves one small matrix-vector product
+per *block* in Python and does the rest as matrix-matrix products over many blocks at once. It is the same
+arithmetic as the step-by-step loop up to the order of the sums (round-off; a test runs both on every
+bundled robot). The runner uses it only where (L1) holds exactly: no quantization, no observer, a linear
+plant and controller; a run that trips the divergence guard is run again by the reference loop, so the
+guard's semantics are the reference's.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+from numpy.typing import NDArray
+
+__all__ = ["JointSystem", "Lifted", "joint_system", "lift"]
+
+
+@dataclass(frozen=True)
+class JointSystem:
+    """(L1) of a plant and a controller, dense.
+
+    Attributes
+    ----------
+    Phi : ndarray, shape (n, n)
+        One-sample map of ``w = [x_plant, s_controller]`` (what :func:`vdcgraph.analysis.stability.stability`
+        certifies).
+    Gam : ndarray, shape (n, n_v)
+        Response of ``w_(k+1)`` to the inputs ``v_k = [r_k, n_k, d_k]``.
+    H, J : ndarray, shapes (n_z, n), (n_z, n_v)
+        Outputs ``z_k = [y_k + n_k, u_k, log_k]``.
+    """
+
+    Phi: NDArray[np.float64]
+    Gam: NDArray[np.float64]
+    H: NDArray[np.float64]
+    J: NDArray[np.float64]
+    n_plant: int
+    n_meas: int
+    n_u: int
+    n_log: int
+    n_ref: int
+    n_noise: int
+    n_load: int
+
+    @property
+    def n(self) -> int:
+        return int(self.Phi.shape[0])
+
+
+def controller_matrix(controller: Any, n_meas: int, n_u: int, n_log: int) -> NDArray[np.float64] | None:
+    """``M`` of ``[s+; u; log] = M [s; y; r]`` for a controller known to be linear, else None.
+
+    A :class:`~vdcgraph.control.linear.LinearController` has it; the open-loop driver (``u = r``) is
+    probed (it has no state).
+    """
+    from vdcgraph.control.linear import LinearController, compile_linear
+    from vdcgraph.control.open_loop import OpenLoop
+
+    if isinstance(controller, LinearController):
+        return controller.M
+    if isinstance(controller, OpenLoop):
+        return compile_linear(controller, n_meas=n_meas, n_u=n_u, n_log=n_log).M
+    return None
+
+
+def joint_system(plant: Any, controller: Any, load_G: NDArray[np.float64] | None = None,
+                 n_log: int | None = None) -> JointSystem | None:
+    """(L1) of ``plant`` and ``controller``, or None when either is not linear (the large-motion plant,
+    the readable solver).
+
+    Parameters
+    ----------
+    plant : vdcgraph.plant.Plant
+        Has ``discrete_matrices()`` and the sensor matrix ``C`` (acting on the modal coordinates q).
+    controller : LinearController or OpenLoop
+    load_G : ndarray, shape (n_plant, n_load), optional
+        ``x += load_G @ d_k`` after each plant step (external loads).
+    n_log : int, optional
+        Length of the controller's log row (default: what ``controller.log_names`` says).
+    """
+    if not (hasattr(plant, "discrete_matrices") and hasattr(plant, "C")) or getattr(plant, "takes_loads", False):
+        return None
+    from vdcgraph import control
+
+    n_y, n_u = len(plant.sensor_names), len(plant.input_names)
+    n_l = len(control.log_names(controller)) if n_log is None else n_log
+    M = controller_matrix(controller, n_y, n_u, n_l)
+    if M is None:
+        return None
+    Ad, Bd = plant.discrete_matrices()
+    n_p = Ad.shape[0]
+    ns, nr = int(controller.n_state), int(controller.n_ref)
+    n_d = 0 if load_G is None else load_G.shape[1]
+    Cy = np.zeros((n_y, n_p))
+    Cy[:, : plant.C.shape[1]] = plant.C
+    s_, u_ = slice(0, ns), slice(ns, ns + n_u)
+    cs, cy, cr = slice(0, ns), slice(ns, ns + n_y), slice(ns + n_y, ns + n_y + nr)
+    n, n_v, n_z = n_p + ns, nr + n_y + n_d, n_y + n_u + n_l
+    # Outputs: y = Cy x + n;  [u; log] = M[., s] s + M[., y] y + M[., r] r                              (L1)
+    H = np.zeros((n_z, n))
+    J = np.zeros((n_z, n_v))
+    H[:n_y, :n_p] = Cy
+    J[:n_y, nr : nr + n_y] = np.eye(n_y)
+    ul = slice(ns, ns + n_u + n_l)
+    H[n_y:, :n_p] = M[ul, cy] @ Cy
+    H[n_y:, n_p:] = M[ul, cs]
+    J[n_y:, :nr] = M[ul, cr]
+    J[n_y:, nr : nr + n_y] = M[ul, cy]
+    # State: x+ = Ad x + Bd u (+ load_G d);  s+ = M[s, s] s + M[s, y] y + M[s, r] r                     (L1)
+    Phi = np.zeros((n, n))
+    Gam = np.zeros((n, n_v))
+    Phi[:n_p, :n_p] = Ad + Bd @ H[n_y : n_y + n_u, :n_p]
+    Phi[:n_p, n_p:] = Bd @ M[u_, cs]
+    Gam[:n_p, : nr + n_y] = Bd @ J[n_y : n_y + n_u, : nr + n_y]
+    if n_d:
+        Gam[:n_p, nr + n_y :] = load_G
+    Phi[n_p:, :n_p] = M[s_, cy] @ Cy
+    Phi[n_p:, n_p:] = M[s_, cs]
+    Gam[n_p:, :nr] = M[s_, cr]
+    Gam[n_p:, nr : nr + n_y] = M[s_, cy]
+    return JointSystem(Phi=Phi, Gam=Gam, H=H, J=J, n_plant=n_p, n_meas=n_y, n_u=n_u, n_log=n_l, n_ref=nr,
+                       n_noise=n_y, n_load=n_d)
+
+
+@dataclass(frozen=True)
+class Lifted:
+    """(L2): the joint system over blocks of ``L`` samples, for the inputs ``cols`` of v that are used."""
+
+    L: int
+    A_L: NDArray[np.float64]  # (n, n)      Phi^L
+    Rt: NDArray[np.float64]   # (L n_v, n)  R^T
+    Ot: NDArray[np.float64]   # (n, L n_z)  O^T
+    Tt: NDArray[np.float64]   # (L n_v, L n_z) T^T
+    cols: NDArray[np.intp]    # which columns of v the block matrices take
+    n_z: int
+
+    @property
+    def finite(self) -> bool:
+        return bool(np.isfinite(self.A_L).all() and np.isfinite(self.Ot).all() and np.isfinite(self.Rt).all()
+                    and np.isfinite(self.Tt).all())
+
+
+def block_length(n: int, n_z: int, n_v: int) -> int:
+    """The L that minimizes a per-sample cost model of (L2): matrix-matrix work ``L n_z n_v`` (the Toeplitz
+    product) against one Python-level product ``n^2`` (+ its fixed overhead, as ~2000 multiply-adds) per
+    block; between 4 and 64."""
+    L = math.sqrt((n * n + 2000.0) / max(n_z * max(n_v, 1), 1))
+    return int(min(64, max(4, round(L))))
+
+
+def lift(sys: JointSystem, cols: NDArray[np.intp], L: int | None = None) -> Lifted:
+    """(L2) for the input columns ``cols`` of v (the others are zero over the whole run)."""
+    Phi, H = sys.Phi, sys.H
+    Gam, J = sys.Gam[:, cols], sys.J[:, cols]
+    n, n_z, n_v = Phi.shape[0], H.shape[0], Gam.shape[1]
+    L = block_length(n, n_z, n_v) if L is None else int(L)
+    O = np.empty((L, n_z, n))        # H Phi^i
+    G = np.empty((L, n, n_v))        # Phi^i Gam
+    O[0], G[0] = H, Gam
+    for i in range(1, L):
+        O[i] = O[i - 1] @ Phi
+        G[i] = Phi @ G[i - 1]
+    A_L = np.linalg.matrix_power(Phi, L)
+    # R = [Phi^(L-1) Gam, ..., Gam]: column block j of R is G[L-1-j].
+    Rt = np.ascontiguousarray(G[::-1].transpose(0, 2, 1).reshape(L * n_v, n))
+    # T: block (i, j) = J if i == j, H Phi^(i-j-1) Gam if i > j, else 0.
+    markov = np.empty((L, n_z, n_v))
+    markov[0] = J
+    if L > 1:
+        markov[1:] = np.einsum("zn,inv->izv", H, G[: L - 1])
+    T = np.zeros((L, n_z, L, n_v))
+    for d in range(L):
+        for j in range(L - d):
+            T[j + d, :, j, :] = markov[d]
+    Tt = np.ascontiguousarray(T.reshape(L * n_z, L * n_v).T)
+    Ot = np.ascontiguousarray(O.reshape(L * n_z, n).T)
+    return Lifted(L=L, A_L=A_L, Rt=Rt, Ot=Ot, Tt=Tt, cols=np.asarray(cols, dtype=np.intp), n_z=n_z)
+
+
+def run(lifted: Lifted, w0: NDArray[np.float64], V: NDArray[np.float64], n_steps: int, out: NDArray[np.float64],
+        *, stop: Any = None, progress: Any = None, snapshot_every: int | None = None,
+        n_plant: int = 0, step_one: Any = None) -> tuple[int, list[tuple[int, NDArray[np.float64], NDArray[np.float64]]]]:
+    """March (L2) over ``n_steps`` samples, writing ``z_k`` into ``out[k]``.
+
+    Parameters
+    ----------
+    V : ndarray, shape (>= n_blocks * L, n_v)
+        The used inputs v_k, zero-padded to whole blocks.
+    out : ndarray, shape (n_steps, n_z)
+    stop : callable, optional
+        Polled about every 1000 samples; when it returns not None the run ends at that block boundary.
+    progress : callable, optional
+        ``progress(k, n_steps)``, about a hundred times.
+    snapshot_every : int, optional
+        Also return ``(k, x_k, s_(k+1))`` every this many samples, rebuilt from the block starts with
+        ``step_one(w, k) -> w_(k+1)`` (the joint map (L1), one sample).
+
+    Returns
+    -------
+    k_end : int
+        Samples computed (``n_steps`` unless stopped).
+    snapshots : list
+    """
+    L, n_z = lifted.L, lifted.n_z
+    n_blocks = -(-n_steps // L)
+    per_chunk = max(1, min(n_blocks, 4096 // L))
+    report = max(1, n_steps // 100)
+    w = np.array(w0, dtype=float)
+    snaps: list[tuple[int, NDArray[np.float64], NDArray[np.float64]]] = []
+    A_L, Rt, Ot, Tt = lifted.A_L, lifted.Rt, lifted.Ot, lifted.Tt
+    next_report = 0
+    for b0 in range(0, n_blocks, per_chunk):
+        k0 = b0 * L
+        if stop is not None and stop() is not None:
+            return k0, snaps
+        if progress is not None and k0 >= next_report:
+            progress(k0, n_steps)
+            next_report = k0 + report
+        nb = min(per_chunk, n_blocks - b0)
+        Vb = V[k0 : k0 + nb * L].reshape(nb, -1)
+        F = Vb @ Rt                       # forced part of each block's end state       (L2)
+        W = np.empty((nb + 1, w.size))
+        W[0] = w
+        for b in range(nb):
+            np.dot(A_L, W[b], out=W[b + 1])
+            W[b + 1] += F[b]
+        Z = W[:nb] @ Ot                   # free response of each block's outputs          (L2)
+        Z += Vb @ Tt                      # forced response
+        k1 = min(n_steps, k0 + nb * L)
+        out[k0:k1] = Z.reshape(nb * L, n_z)[: k1 - k0]
+        if snapshot_every:
+            for k in range(-(-k0 // snapshot_every) * snapshot_every, k1, snapshot_every):
+                kb = k - k % L  # the start of k's block
+                wk = W[(kb - k0) // L].copy()
+                for j in range(kb, k):
+                    wk = step_one(wk, j)
+                snaps.append((k, wk[:n_plant].copy(), step_one(wk, k)[n_plant:].copy()))
+        w = W[nb]
+    return n_steps, snaps
