@@ -2,7 +2,7 @@
 m = 1 .. 22 (every jet-filter order the schema allows: 2 K + 2 for series orders K <= 10), tabulated so
 that a run does not import scipy.signal (0.46 s) and gets bit for bit the coefficients scipy computes.
 
-Generated with scipy 1.17.1 by tests/control/test_jet.py::print_bessel_table; checked there
+Generated with scipy 1.17.1 by tests/control/test_bessel.py (its __main__); checked there
 against scipy and against the closed form of :func:`vdcgraph.control.jet.bessel_denominator`.
 """
 

@@ -27,6 +27,9 @@ __all__ = ["LiveRun", "simulate"]
 
 # A measured deflection beyond this many robot lengths is an explosion, not a motion.
 _EXPLODE_LENGTHS = 1.0e3
+# engine="auto" lifts closed loops up to this many states: beyond, forming the dense lifted matrices (~L n^3)
+# costs more than the reference loop saves (chain10, 1004 states: 2.1 s to lift, 0.13 s per 3000 steps stepped).
+_LIFT_MAX_STATES = 400
 
 
 def simulate(
@@ -145,7 +148,8 @@ def _simulate(model: Any, duration: float | None, *, progress: Callable[[int, in
         raise ValueError(f"engine must be 'auto', 'reference' or 'lifted' (got {engine!r})")
     if engine != "reference" and observer is None and not (noisy and sensors.quantization > 0.0):
         fast = _lifted_loop(P, C, x, s, ref, noise if noisy else None, load_G, load_values, len(names),
-                            meas_log, ctrl_log, limit, progress, snapshot_every)
+                            meas_log, ctrl_log, limit, progress, snapshot_every,
+                            max_states=None if engine == "lifted" else _LIFT_MAX_STATES)
     if engine == "lifted" and fast is None:
         raise ValueError("engine 'lifted' needs a linear plant and controller, no quantization, no observer "
                          "and no divergence")
@@ -193,11 +197,13 @@ def _simulate(model: Any, duration: float | None, *, progress: Callable[[int, in
 def _lifted_loop(P: Any, C: Any, x: np.ndarray, s: np.ndarray, ref: np.ndarray, noise: np.ndarray | None,
                  load_G: np.ndarray | None, load_values: np.ndarray, n_log: int, meas_log: np.ndarray,
                  ctrl_log: np.ndarray, limit: float, progress: Any,
-                 snapshot_every: int | None) -> tuple[int, list[Any]] | None:
+                 snapshot_every: int | None, max_states: int | None) -> tuple[int, list[Any]] | None:
     """The linear closed loop in blocks (:mod:`vdcgraph.simulation.lifted`): ``(k_end, snapshots)``, or None
     where it does not apply or the run trips the divergence guard (the reference loop then runs it)."""
     from vdcgraph.simulation import lifted
 
+    if max_states is not None and P.n_state + C.n_state > max_states:
+        return None
     sys = lifted.joint_system(P, C, load_G, n_log)
     if sys is None:
         return None
