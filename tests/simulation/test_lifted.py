@@ -101,3 +101,15 @@ def test_open_loop_is_lifted_too():
     b = vdcgraph.simulate(model, engine="lifted")
     assert _rel(a, b) < 1e-10
     assert math.isfinite(float(b["yl"][-1])) and abs(b["yl"]).max() > 0
+
+
+def test_structured_engine_on_a_chain():
+    """chain10 (1004 states): the sparse-controller sample, snapshots included, is the reference's."""
+    model = vdcgraph.load_robot(ROBOTS / "chain10.yaml")
+    P, C = plant_mod.build_plant(model), control.build(model)
+    a = vdcgraph.simulate(model, duration=0.3, plant=P, controller=C, engine="reference", snapshot_every=50)
+    b = vdcgraph.simulate(model, duration=0.3, plant=P, controller=C, engine="auto", snapshot_every=50)
+    assert _rel(a, b) < 1e-8
+    for key in ("x", "s"):
+        np.testing.assert_allclose(b.snapshots[key], a.snapshots[key], rtol=0,
+                                   atol=1e-9 * np.abs(a.snapshots[key]).max())

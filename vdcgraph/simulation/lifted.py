@@ -29,7 +29,7 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
-__all__ = ["JointSystem", "Lifted", "joint_system", "lift"]
+__all__ = ["JointMap", "JointSystem", "Lifted", "joint_map", "joint_system", "lift", "run", "run_structured"]
 
 
 @dataclass(frozen=True)
@@ -254,3 +254,129 @@ def run(lifted: Lifted, w0: NDArray[np.float64], V: NDArray[np.float64], n_steps
                 snaps.append((k, wk[:n_plant].copy(), step_one(wk, k)[n_plant:].copy()))
         w = W[nb]
     return n_steps, snaps
+
+
+@dataclass(frozen=True)
+class JointMap:
+    """(L1) without forming ``Phi``: the plant's decoupled 2x2 modal steps, its sensor and input matrices and
+    the controller's matrix as a sparse (CSR) matrix. A product costs ``O(n_modes (n_meas + n_u) + nnz(M))``
+    instead of ``n^2``: what a long chain needs (the spectrum by Arnoldi, the sparse engine).
+
+    ``w = [q, qd, s]``; :meth:`matvec` is ``Phi w`` (zero inputs), :meth:`rmatvec` is ``Phi^T w``.
+    """
+
+    diag: NDArray[np.float64]  # (2, n_m)  [a11; a22]
+    anti: NDArray[np.float64]  # (2, n_m)  [a12; a21]
+    bd: NDArray[np.float64]    # (2 n_m, n_u)
+    C: NDArray[np.float64]     # (n_y, n_m)
+    M: Any                     # CSR, (ns + n_u + n_log, ns + n_y + n_r)
+    Ms: Any                    # CSR rows of s+ and u: M[: ns + n_u]
+    n_state_ctrl: int
+    n_meas: int
+    n_u: int
+
+    @property
+    def n_modes(self) -> int:
+        return int(self.C.shape[1])
+
+    @property
+    def n(self) -> int:
+        return 2 * self.n_modes + self.n_state_ctrl
+
+    def matvec(self, w: NDArray[Any]) -> NDArray[Any]:
+        """``Phi w``: the reference loop's sample at zero reference (measure, controller, plant)."""
+        nm, ns, ny, nu = self.n_modes, self.n_state_ctrl, self.n_meas, self.n_u
+        w = np.asarray(w).ravel()
+        x, s = w[: 2 * nm], w[2 * nm :]
+        y = self.C @ x[:nm]
+        z = np.concatenate([s, y, np.zeros(self.Ms.shape[1] - ns - ny, dtype=w.dtype)])
+        out = self.Ms @ z
+        xs = x.reshape(2, nm)
+        xn = (self.diag * xs + self.anti * xs[::-1]).ravel() + self.bd @ out[ns : ns + nu]
+        return np.concatenate([xn, out[:ns]])
+
+    def rmatvec(self, v: NDArray[Any]) -> NDArray[Any]:
+        """``Phi^T v`` (for left eigenvectors)."""
+        nm, ns, ny = self.n_modes, self.n_state_ctrl, self.n_meas
+        v = np.asarray(v).ravel()
+        vx, vs = v[: 2 * nm].reshape(2, nm), v[2 * nm :]
+        gu = self.bd.T @ v[: 2 * nm]  # d/du of v . x+
+        g = self.Ms.T @ np.concatenate([vs, gu])  # back through [s+; u] = Ms [s; y; r]
+        gx = self.diag * vx + (self.anti * vx)[::-1]
+        gx[0] += self.C.T @ g[ns : ns + ny]
+        return np.concatenate([gx.ravel(), g[:ns]])
+
+
+def joint_map(plant: Any, controller: Any) -> JointMap | None:
+    """The structured (L1) of a small-motion plant and a linear controller, or None (as :func:`joint_system`)."""
+    if not (hasattr(plant, "discrete_matrices") and hasattr(plant, "C")) or getattr(plant, "takes_loads", False):
+        return None
+    from scipy import sparse
+
+    from vdcgraph import control
+
+    n_y, n_u = len(plant.sensor_names), len(plant.input_names)
+    M = controller_matrix(controller, n_y, n_u, len(control.log_names(controller)))
+    if M is None:
+        return None
+    Ad, Bd = plant.discrete_matrices()
+    nm = plant.C.shape[1]
+    idx = np.arange(nm)
+    diag = np.vstack([Ad[idx, idx], Ad[nm + idx, nm + idx]])
+    anti = np.vstack([Ad[idx, nm + idx], Ad[nm + idx, idx]])
+    ns = int(controller.n_state)
+    Mc = sparse.csr_matrix(M)
+    return JointMap(diag=diag, anti=anti, bd=np.ascontiguousarray(Bd), C=np.ascontiguousarray(plant.C), M=Mc,
+                    Ms=sparse.csr_matrix(M[: ns + n_u]), n_state_ctrl=ns, n_meas=n_y, n_u=n_u)
+
+
+def run_structured(J: JointMap, x: NDArray[np.float64], s: NDArray[np.float64], ref: NDArray[np.float64],
+                   noise: NDArray[np.float64] | None, load_G: NDArray[np.float64] | None,
+                   load_values: NDArray[np.float64], meas_log: NDArray[np.float64], ctrl_log: NDArray[np.float64],
+                   u_log: NDArray[np.float64], *, stop: Any = None, progress: Any = None,
+                   snapshot_every: int | None = None) -> tuple[int, list[tuple[int, NDArray[np.float64], NDArray[np.float64]]]]:
+    """The reference loop's sample with the controller's matrix sparse (:class:`JointMap`), the divergence
+    guard left to the caller (``u_log``): for closed loops too large to lift. ``x`` and ``s`` are advanced in
+    place. Returns ``(k_end, snapshots)`` as :func:`run`."""
+    nm, ns, ny, nu = J.n_modes, J.n_state_ctrl, J.n_meas, J.n_u
+    n = meas_log.shape[0]
+    nr = J.M.shape[1] - ns - ny
+    z = np.zeros(ns + ny + nr)
+    z[:ns] = s
+    y = z[ns : ns + ny]
+    r = z[ns + ny :]
+    xs = x.reshape(2, nm)
+    q = xs[0]
+    cross = np.empty_like(xs)
+    bu = np.empty(2 * nm)
+    diag, anti, bd, C, M = J.diag, J.anti, J.bd, J.C, J.M
+    report = max(1, n // 100)
+    refs = ref.reshape(n, -1)
+    snaps: list[tuple[int, NDArray[np.float64], NDArray[np.float64]]] = []
+    for k in range(n):
+        if k % 1024 == 0 and stop is not None and stop() is not None:
+            s[:] = z[:ns]
+            return k, snaps
+        np.dot(C, q, out=y)
+        if noise is not None:
+            y += noise[k]
+        r[:] = refs[k]
+        out = M @ z  # [s+; u; log]
+        meas_log[k] = y
+        ctrl_log[k] = out[ns + nu :]
+        u = out[ns : ns + nu]
+        u_log[k] = u
+        z[:ns] = out[:ns]
+        if snapshot_every and k % snapshot_every == 0:
+            snaps.append((k, x.copy(), out[:ns].copy()))
+        np.multiply(anti, xs[::-1], out=cross)
+        xs *= diag
+        xs += cross
+        np.dot(bd, u, out=bu)
+        x += bu
+        if load_G is not None:
+            x += load_G @ load_values[k]
+        if progress is not None and k % report == 0:
+            progress(k, n)
+    s[:] = z[:ns]
+    return n, snaps

@@ -30,6 +30,7 @@ _EXPLODE_LENGTHS = 1.0e3
 # engine="auto" lifts closed loops up to this many states: beyond, forming the dense lifted matrices (~L n^3)
 # costs more than the reference loop saves (chain10, 1004 states: 2.1 s to lift, 0.13 s per 3000 steps stepped).
 _LIFT_MAX_STATES = 400
+_ENGINES = ("auto", "reference", "lifted", "structured")
 
 
 def simulate(
@@ -77,12 +78,14 @@ def simulate(
     realtime : float, optional
         Pace the loop so that simulated time advances at ``realtime`` x wall time (1: true speed);
         default: as fast as possible.
-    engine : {"auto", "reference", "lifted"}
-        ``"reference"``: the loop one sample at a time, the definition. ``"lifted"``: the linear closed loop
-        as one LTI map stepped in blocks (:mod:`vdcgraph.simulation.lifted`; the same results to round-off,
-        an error where it does not apply). ``"auto"`` (default): lifted where it applies (a linear plant and
-        controller, no quantization, no observer, ``rerun`` or ``realtime``), else the reference loop; a
-        lifted run that trips the divergence guard is run again by the reference loop.
+    engine : {"reference", "auto", "lifted", "structured"}
+        ``"reference"`` (default): the loop one sample at a time, the definition. ``"lifted"``: the linear
+        closed loop as one LTI map stepped in blocks (:mod:`vdcgraph.simulation.lifted`); ``"structured"``:
+        the reference sample with the controller's matrix sparse (long chains). Both give the reference
+        results to round-off (tests/simulation/test_lifted.py) and are an error where they do not apply.
+        ``"auto"``: lifted up to 400 closed-loop states, structured beyond, where they apply (a linear plant
+        and controller, no quantization, no observer, ``rerun`` or ``realtime``), else the reference loop.
+        A fast run that trips the divergence guard is run again by the reference loop.
 
     Returns
     -------
@@ -144,14 +147,16 @@ def _simulate(model: Any, duration: float | None, *, progress: Callable[[int, in
     observer = _chain(observer, live, _Pacer(realtime, dt) if realtime else None)
     t0 = time.perf_counter()
     fast = None
-    if engine not in ("auto", "reference", "lifted"):
-        raise ValueError(f"engine must be 'auto', 'reference' or 'lifted' (got {engine!r})")
+    if engine not in _ENGINES:
+        raise ValueError(f"engine must be one of {', '.join(map(repr, _ENGINES))} (got {engine!r})")
     if engine != "reference" and observer is None and not (noisy and sensors.quantization > 0.0):
-        fast = _lifted_loop(P, C, x, s, ref, noise if noisy else None, load_G, load_values, len(names),
-                            meas_log, ctrl_log, limit, progress, snapshot_every,
-                            max_states=None if engine == "lifted" else _LIFT_MAX_STATES)
-    if engine == "lifted" and fast is None:
-        raise ValueError("engine 'lifted' needs a linear plant and controller, no quantization, no observer "
+        args = (P, C, x, s, ref, noise if noisy else None, load_G, load_values)
+        if engine == "structured" or (engine == "auto" and P.n_state + C.n_state > _LIFT_MAX_STATES):
+            fast = _structured_loop(*args, meas_log, ctrl_log, limit, progress, snapshot_every)
+        else:
+            fast = _lifted_loop(*args, len(names), meas_log, ctrl_log, limit, progress, snapshot_every)
+    if engine in ("lifted", "structured") and fast is None:
+        raise ValueError(f"engine {engine!r} needs a linear plant and controller, no quantization, no observer "
                          "and no divergence")
     diverged_at: float | None = None
     why = ""
@@ -197,13 +202,11 @@ def _simulate(model: Any, duration: float | None, *, progress: Callable[[int, in
 def _lifted_loop(P: Any, C: Any, x: np.ndarray, s: np.ndarray, ref: np.ndarray, noise: np.ndarray | None,
                  load_G: np.ndarray | None, load_values: np.ndarray, n_log: int, meas_log: np.ndarray,
                  ctrl_log: np.ndarray, limit: float, progress: Any,
-                 snapshot_every: int | None, max_states: int | None) -> tuple[int, list[Any]] | None:
+                 snapshot_every: int | None) -> tuple[int, list[Any]] | None:
     """The linear closed loop in blocks (:mod:`vdcgraph.simulation.lifted`): ``(k_end, snapshots)``, or None
     where it does not apply or the run trips the divergence guard (the reference loop then runs it)."""
     from vdcgraph.simulation import lifted
 
-    if max_states is not None and P.n_state + C.n_state > max_states:
-        return None
     sys = lifted.joint_system(P, C, load_G, n_log)
     if sys is None:
         return None
@@ -236,6 +239,30 @@ def _lifted_loop(P: Any, C: Any, x: np.ndarray, s: np.ndarray, ref: np.ndarray, 
         return None
     meas_log[:k_end] = y
     ctrl_log[:k_end] = out[:k_end, n_y + n_u :]
+    return k_end, snaps
+
+
+def _structured_loop(P: Any, C: Any, x: np.ndarray, s: np.ndarray, ref: np.ndarray, noise: np.ndarray | None,
+                     load_G: np.ndarray | None, load_values: np.ndarray, meas_log: np.ndarray,
+                     ctrl_log: np.ndarray, limit: float, progress: Any,
+                     snapshot_every: int | None) -> tuple[int, list[Any]] | None:
+    """A closed loop too large to lift: the reference loop's sample with the controller's matrix sparse
+    (:func:`vdcgraph.simulation.lifted.run_structured`); None where it does not apply or trips the guard."""
+    from vdcgraph.simulation import lifted
+
+    J = lifted.joint_map(P, C)
+    if J is None:
+        return None
+    n = meas_log.shape[0]
+    u_log = np.empty((n, J.n_u))
+    with interrupts.polling():
+        k_end, snaps = lifted.run_structured(J, x.copy(), s.copy(), ref, noise, load_G, load_values, meas_log,
+                                             ctrl_log, u_log, stop=interrupts.requested, progress=progress,
+                                             snapshot_every=snapshot_every)
+    y, u = meas_log[:k_end], u_log[:k_end]
+    finite_u = np.ones(k_end, dtype=bool) if J.n_u == 0 else (np.abs(u[:, 0]) < math.inf) & (np.abs(u[:, -1]) < math.inf)
+    if not (finite_u & (np.abs(y).max(axis=1, initial=0.0) < limit)).all():
+        return None
     return k_end, snaps
 
 
