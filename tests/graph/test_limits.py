@@ -100,3 +100,36 @@ def test_a_joint_damper_above_nyquist_is_refused_where_it_is_written():
     (line,) = _errors(text)
     assert line.startswith(f"x.yaml:{_line_of(text, '600.0')}:") and "subsystems.joint" in line
     assert "Nyquist" in line and "(got 600)" in line
+
+
+REDUNDANT = HEAD + """subsystems:
+  base: {type: base, actuation: free, k_fB: 5.0, k_mB: 2.5}
+  j: {type: revolute_joint, k_q: 1.0, lambda_q: 1.0}
+  link: {type: flexible_link, rho: 0.95, EI: 500, length: 1.5}
+  tip: {type: end_effector, lambda_f: 0.1, lambda_m: 0.1}
+connections: [[base.T, j.B], [j.T, link.B], [link.T, tip.B]]
+controller: {type: open_loop}
+"""
+
+
+def test_a_joint_that_turns_with_the_base_is_refused_where_it_is_written():
+    """Before: validate said ok and simulate died in scipy's eigh (LinAlgError: the mass matrix is singular,
+    the base's slope and the joint's q turn the link the same way)."""
+    (line,) = _errors(REDUNDANT)
+    assert line.startswith(f"x.yaml:{_line_of(REDUNDANT, '  j:')}:") and "subsystems.j" in line
+    assert "duplicates that of base" in line and "singular" in line
+    load_robot_text(REDUNDANT.replace("actuation: free, k_fB: 5.0, k_mB: 2.5", "actuation: clamped"), "x.yaml")
+    ok = load_robot_text(REDUNDANT.replace("k_q: 1.0, lambda_q: 1.0", "locked: true"), "x.yaml")
+    with pytest.raises(ConfigError, match="duplicates that of base"):
+        ok.with_params(j={"locked": False, "k_q": 1.0, "lambda_q": 1.0})
+
+
+def test_a_type_without_a_plant_model_is_refused_at_validate(hub_type):
+    import dataclasses
+
+    from tests.graph.test_model_compile import BRANCH
+    from vdcgraph.subsystems import Behaviour, register
+
+    register(dataclasses.replace(hub_type, behaviour=Behaviour()), replace=True)
+    (line,) = _errors(BRANCH)
+    assert line.startswith(f"x.yaml:{_line_of(BRANCH, 'test_hub')}:") and "no model of subsystem type 'test_hub'" in line

@@ -24,6 +24,7 @@ from vdcgraph.description.loader import read_description, read_source, resolve_r
 from vdcgraph.graph.build import build_graph, check_tree
 from vdcgraph.graph.limits import vdc_limits
 from vdcgraph.graph.model import Model, compile_description
+from vdcgraph.graph.rows import redundant_coordinates
 from vdcgraph.subsystems import SUBSYSTEM_TYPES
 
 __all__ = ["load_robot", "load_robot_text"]
@@ -88,7 +89,10 @@ def _compile(text: str, display: str, *, source_path: str, data: bytes | None, b
     ctx.raise_if_errors()
     assert graph is not None
     model = compile_description(desc, graph)
-    # What the VDC solver cannot do is an error of the file, found here rather than when a run starts.
+    # What the plant and the VDC solver cannot do is an error of the file, found here rather than when a
+    # run starts.
+    for where, message in redundant_coordinates(model):
+        ctx.error(desc.locate(where), where, message)
     for limit in vdc_limits(model):
         ctx.error(desc.locate(limit.where), limit.where, limit.message)
     ctx.raise_if_errors()

@@ -308,8 +308,11 @@ def _within_limits(changed: Model, ctx: Context) -> Model:
     memory: :func:`~vdcgraph.description.limits.check_limits`), else every limit it crosses as a located
     error."""
     from vdcgraph.graph.limits import vdc_limits
+    from vdcgraph.graph.rows import redundant_coordinates
 
     check_limits({k: getattr(changed, k) for k in SECTION_SPECS}, {}, subsystem_table(changed.subsystems), ctx)
+    for where, message in redundant_coordinates(changed):
+        ctx.error(None, where, message)
     for limit in vdc_limits(changed):
         ctx.error(None, limit.where, limit.message)
     ctx.raise_if_errors()

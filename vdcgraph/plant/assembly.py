@@ -2,8 +2,9 @@
 
 The independent coordinates ``z`` are built by walking the graph from the base to the tips. Every port
 carries a lateral displacement and a slope *in the global frame*, each a linear combination of ``z`` (a
-row of a transformation matrix). Each type adds its part through an :class:`AssemblyKit` (its
-``behaviour.assemble``, in its own module); what the bundled types do is summarized here. Constraints are
+row of a transformation matrix). Each type adds its part through a kit of rows (its ``behaviour.assemble``,
+in its own module; the walk and the kit are :mod:`vdcgraph.graph.rows`, which validate also runs to find
+redundant coordinates); this module forms the matrices. What the bundled types do is summarized here. Constraints are
 eliminated by construction, not by penalties:
 
 - a rigid cut gives the downstream base port the very rows of the upstream tip port, so welded links
@@ -30,12 +31,13 @@ import numpy as np
 from numpy.typing import NDArray
 
 from vdcgraph.fem.hermite import link_matrices
+from vdcgraph.graph.rows import RowKit, dense, walk_rows
 from vdcgraph.graph.signals import input_signals, sensor_signals
+
+AssemblyKit = RowKit  # what a type's ``assemble`` hook receives (vdcgraph.graph.rows)
 
 __all__ = ["Assembly", "AssemblyKit", "LinkMesh", "assemble"]
 
-# A row of the transformation: {coordinate index: coefficient}; an empty row is a zero coordinate.
-Row = dict[int, float]
 
 
 @dataclass(frozen=True)
@@ -112,90 +114,6 @@ class Assembly:
         return self.ports[(subsystem, port)]
 
 
-def _dense(rows: list[Row], n_z: int) -> NDArray[np.float64]:
-    out = np.zeros((len(rows), n_z))
-    for i, row in enumerate(rows):
-        for j, c in row.items():
-            out[i, j] += c
-    return out
-
-
-def _comb(*terms: tuple[float, Row]) -> Row:
-    """The row sum of coefficient * row."""
-    out: Row = {}
-    for c, row in terms:
-        for j, v in row.items():
-            out[j] = out.get(j, 0.0) + c * v
-    return {j: v for j, v in out.items() if v != 0.0}
-
-
-class AssemblyKit:
-    """What a type's ``assemble`` hook builds the plant with (:meth:`~vdcgraph.subsystems.behaviour.Behaviour.assemble`).
-
-    Rows are ``{coordinate index: coefficient}`` (an empty row is a zero coordinate). The kit keeps the
-    walk's bookkeeping; the matrices are formed once the walk is done (:func:`assemble`).
-
-    Attributes
-    ----------
-    elements : int
-        Hermite elements per flexible beam (``plant.elements``).
-    """
-
-    def __init__(self, model: Any) -> None:
-        self.model = model
-        self.elements = int(model.plant.elements)
-        self._rho_scale = float(model.plant.rho_scale)
-        self._EI_scale = float(model.plant.EI_scale)
-        self.n_z = 0
-        self.n_rigid = 0
-        self.ports: dict[tuple[int, str], tuple[Row, Row]] = {}
-        self.beams: list[tuple[int, float, int, float, float, int, list[Row]]] = []
-        self.masses: list[tuple[Row, Row, NDArray[np.float64]]] = []
-        self.hinges: dict[int, int] = {}
-        self.inputs: dict[tuple[int, str], Row] = {}
-        self.sensors: dict[tuple[int, str], Row] = {}
-
-    comb = staticmethod(lambda *terms: _comb(*terms))
-
-    def new(self) -> Row:
-        """A new independent coordinate."""
-        self.n_z += 1
-        return {self.n_z - 1: 1.0}
-
-    def rigid(self, n: int) -> None:
-        """Declare ``n`` zero-frequency modes (base freedoms, a hinge)."""
-        self.n_rigid += n
-
-    def base_rows(self, sub: Any) -> tuple[Row, Row]:
-        """Global (w, theta) rows of the port ``sub``'s base port is cut to (a rigid cut passes them)."""
-        return self.ports[(sub.index, sub.base_port)]
-
-    def port(self, sub: Any, port: str, rows: tuple[Row, Row]) -> None:
-        """Set the global (w, theta) rows of one of ``sub``'s tip ports."""
-        self.ports[(sub.index, port)] = rows
-
-    def beam(self, sub: Any, rows: list[Row], *, length: float, rho: float, EI: float, orientation: int) -> None:
-        """A chain of ``elements`` Hermite beam elements on the local nodal rows ``rows``
-        (w_0, theta_0, ..., w_n, theta_n); the plant's ``rho_scale``, ``EI_scale`` are applied here."""
-        self.beams.append((sub.index, length, self.elements, rho * self._rho_scale, EI * self._EI_scale,
-                           orientation, rows))
-
-    def mass(self, rows: tuple[Row, Row], M: NDArray[np.float64]) -> None:
-        """A 2x2 mass block acting on the (w, theta) rows."""
-        self.masses.append((rows[0], rows[1], M))
-
-    def hinge(self, sub: Any, row: Row) -> None:
-        """Record a joint's own coordinate (for the massless-coordinate error)."""
-        self.hinges[sub.index] = next(iter(row))
-
-    def sensor(self, sub: Any, quantity: str, row: Row) -> None:
-        self.sensors[(sub.index, quantity)] = row
-
-    def input(self, sub: Any, quantity: str, row: Row) -> None:
-        """The generalized force of an actuator input on the coordinates."""
-        self.inputs[(sub.index, quantity)] = row
-
-
 def assemble(model: Any) -> Assembly:
     """Assemble the plant's mass, stiffness, input and sensor matrices from a compiled model.
 
@@ -219,19 +137,14 @@ def assemble(model: Any) -> Assembly:
         If a coordinate carries no inertia (e.g. an unlocked joint with nothing massive downstream), so
         that the mass matrix would be singular.
     """
-    kit = AssemblyKit(model)
-    for idx in model.base_to_tip:
-        sub = model.subsystems[int(idx)]
-        if sub.base_cut >= 0:
-            kit.ports[(sub.index, sub.base_port)] = _upstream_rows(model, sub, kit.ports)
-        sub.type_info.behaviour.assemble(sub, kit)
+    kit = walk_rows(model)
     n_z, hinges = kit.n_z, kit.hinges
 
     M = np.zeros((n_z, n_z))
     K = np.zeros((n_z, n_z))
     links = []
     for sub_index, length, n_el, rho, EI, o, rows in kit.beams:
-        T = _dense(rows, n_z)
+        T = dense(rows, n_z)
         Ml, Kl = link_matrices(rho, EI, length, n_el)
         # T is identity on the link's own DOFs and sparse on its base pair: use only the columns it touches.
         cols = np.flatnonzero(np.any(T != 0.0, axis=0))
@@ -240,7 +153,7 @@ def assemble(model: Any) -> Assembly:
         K[np.ix_(cols, cols)] += Tc.T @ Kl @ Tc
         links.append(LinkMesh(sub_index, length, n_el, T, o, Ml, Kl))
     for w_b, th_b, MB in kit.masses:
-        R = _dense([w_b, th_b], n_z)
+        R = dense([w_b, th_b], n_z)
         M += R.T @ MB @ R
 
     massless = np.flatnonzero(np.abs(np.diag(M)) <= 0.0)
@@ -252,17 +165,9 @@ def assemble(model: Any) -> Assembly:
 
     sig_in = input_signals(model)
     sig_out = sensor_signals(model)
-    B = _dense([kit.inputs[(s.subsystem, s.quantity)] for s in sig_in], n_z).T
-    Cz = _dense([kit.sensors[(s.subsystem, s.quantity)] for s in sig_out], n_z)
-    dense_ports = {key: _dense(list(rows), n_z) for key, rows in kit.ports.items()}
+    B = dense([kit.inputs[(s.subsystem, s.quantity)] for s in sig_in], n_z).T
+    Cz = dense([kit.sensors[(s.subsystem, s.quantity)] for s in sig_out], n_z)
+    dense_ports = {key: dense(list(rows), n_z) for key, rows in kit.ports.items()}
     return Assembly(M=M, K=K, B=B, input_names=tuple(s.name for s in sig_in), links=tuple(links), n_z=n_z,
                     Cz=Cz, sensor_names=tuple(s.name for s in sig_out), ports=dense_ports, hinges=hinges,
                     n_rigid=kit.n_rigid)
-
-
-def _upstream_rows(model: Any, sub: Any, ports: dict[tuple[int, str], tuple[Row, Row]]) -> tuple[Row, Row]:
-    """Rows of the port that ``sub``'s base port is cut to (a rigid cut passes them unchanged)."""
-    if sub.base_cut < 0:
-        raise KeyError(f"subsystem {sub.name!r} has no upstream cut")
-    cut = model.cuts[sub.base_cut]
-    return ports[(cut.upstream, cut.upstream_port)]
