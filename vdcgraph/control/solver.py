@@ -145,6 +145,9 @@ class GraphVDC:
     tip_law: Any = None  # (params, e_f, e_m, int_f, int_m) -> (f_Tr, m_Tr): the end effector's (49)-(50)
 
     def __post_init__(self) -> None:
+        if self.tip_law is None:
+            raise TypeError("GraphVDC needs tip_law: the end effector's required tip wrench law (49)-(50), which "
+                            "its type hands over (build_graph_solver does)")
         self.J = 2 * self.K + 2 if self.method == "series" else 1
         self.n_ref_each = 2 * self.K + 2 if self.method == "series" else 2
         self.links = [n for n in self.nodes if n.beam]
