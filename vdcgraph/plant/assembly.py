@@ -31,12 +31,10 @@ import numpy as np
 from numpy.typing import NDArray
 
 from vdcgraph.fem.hermite import link_matrices
-from vdcgraph.graph.rows import RowKit, dense, walk_rows
+from vdcgraph.graph.rows import dense, walk_rows
 from vdcgraph.graph.signals import input_signals, sensor_signals
 
-AssemblyKit = RowKit  # what a type's ``assemble`` hook receives (vdcgraph.graph.rows)
-
-__all__ = ["Assembly", "AssemblyKit", "LinkMesh", "assemble"]
+__all__ = ["Assembly", "LinkMesh", "assemble"]
 
 
 
@@ -119,7 +117,7 @@ def assemble(model: Any) -> Assembly:
 
     A walk from the base to the tips: every subsystem's base port gets the rows of the port it is cut to,
     then its type adds what it contributes (:meth:`~vdcgraph.subsystems.behaviour.Behaviour.assemble`, with
-    an :class:`AssemblyKit`).
+    a :class:`~vdcgraph.graph.rows.RowKit`: :func:`~vdcgraph.graph.rows.walk_rows`).
 
     Parameters
     ----------

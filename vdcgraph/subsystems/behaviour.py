@@ -8,14 +8,15 @@ hook                    called by                                    says
 ======================  ===========================================  ==========================================
 ``sensors``, ``inputs`` :mod:`vdcgraph.graph.signals`                what the plant measures and the actuators
                                                                      take (names, units, order)
-``assemble``            :func:`vdcgraph.plant.assembly.assemble`     its plant coordinates, mass, stiffness,
-                                                                     port rows, sensor and input rows
-``vdc_node``            :func:`vdcgraph.control.solver.build_graph_solver`  which law element of the solver it is,
-                                                                     with its parameters
+``assemble``            :func:`vdcgraph.graph.rows.walk_rows`        its plant coordinates, mass, stiffness,
+                        (the plant; validate's redundancy check)     port rows, sensor and input rows
+``plant_coordinates``   :func:`vdcgraph.description.limits.plant_coordinates`  how many it adds (size limits)
+``vdc_node``,           :func:`vdcgraph.control.solver.build_graph_solver`  which law element of the solver it is,
+``lever_arm``                                                        with its parameters; tip-port lever arms
 ``limits``              :func:`vdcgraph.graph.limits.vdc_limits`     what the solver cannot run (located)
 ``tip_offset``,         :mod:`vdcgraph.viz.shapes`                   where its tip ports lie, how its port
 ``ports_from_signals``,                                              motion follows from its signals, what is
-``draw``                                                             drawn
+``draw``, ``plot_tab``                                               drawn, which tab plots its signals
 ======================  ===========================================  ==========================================
 
 Each hook receives the subsystem (a :class:`~vdcgraph.graph.model.SubsystemSpec`: ``name``, ``index``, ``params``,
@@ -87,7 +88,7 @@ class Behaviour:
     # ---- plant (vdcgraph.plant.assembly) -------------------------------------------------------------------
     def assemble(self, sub: Any, kit: Any) -> None:
         """Add its coordinates, inertia, stiffness, port, sensor and input rows to the plant (see the kit
-        :class:`vdcgraph.plant.assembly.AssemblyKit`)."""
+        :class:`vdcgraph.graph.rows.RowKit`)."""
         raise NotImplementedError(f"the plant has no model of subsystem {sub.name!r} yet")
 
     def plant_coordinates(self, params: Any, elements: int) -> tuple[int, int]:
