@@ -30,6 +30,18 @@ __all__ = ["Eigenvalue", "StabilityReport", "closed_loop_matrix", "stability"]
 
 # |lambda| within this of 1 is "marginal" rather than stable or unstable.
 _MARGIN = 1e-9
+# Below this many states the eigenproblem runs on one BLAS thread: OpenBLAS's threads do not pay on such sizes
+# and on a busy machine cost dearly (2 shared cores, load ~8: system1_robust 0.32 s with 2 threads, 0.024 s
+# with 1; chain10, 1004 states, 41 s against 2.0 s).
+_ONE_THREAD_BELOW = 2000
+
+
+def blas_threads(n: int) -> Any:
+    """Context limiting BLAS to one thread for problems of fewer than ``_ONE_THREAD_BELOW`` states (numpy's and
+    scipy's OpenBLAS alike, also once they are loaded: what setting ``OMP_NUM_THREADS`` cannot do)."""
+    from threadpoolctl import threadpool_limits
+
+    return threadpool_limits(limits=1 if n < _ONE_THREAD_BELOW else None, user_api="blas")
 
 
 @dataclass(frozen=True)
@@ -205,13 +217,19 @@ def stability(model: Any, *, top: int = 8, n_flexible: int = 3, plant: Any = Non
                           "vdcgraph.analysis.frozen_time for the frozen-time curve along the run",
                           Location(str(model.source_path)), "plant.model")
     t0 = time.perf_counter()
-    P = plant if plant is not None else plant_mod.build_plant(model)
-    C = controller if controller is not None else control.build(model)
+    with blas_threads(0):  # the plant's eigenproblem and its many 3x3 exponentials: small BLAS work
+        P = plant if plant is not None else plant_mod.build_plant(model)
+        C = controller if controller is not None else control.build(model)
     n = P.n_state + C.n_state
     if n > MAX_CLOSED_LOOP_STATES:
         raise ConfigError(f"{model.source_path or model.name}: the closed loop has {n} states ({P.n_state} plant, "
                           f"{C.n_state} controller); stability solves a dense eigenproblem of that size, at most "
                           f"{MAX_CLOSED_LOOP_STATES} (fewer sections, elements or plant.flexible_modes)")
+    with blas_threads(n):
+        return _certify(model, P, C, t0, top, n_flexible)
+
+
+def _certify(model: Any, P: Any, C: Any, t0: float, top: int, n_flexible: int) -> StabilityReport:
     dt = P.dt
     with np.errstate(over="ignore", invalid="ignore", divide="ignore"):
         A, labels = closed_loop_matrix(P, C)

@@ -229,7 +229,9 @@ def _lifted_loop(P: Any, C: Any, x: np.ndarray, s: np.ndarray, ref: np.ndarray, 
         return sys.Phi @ w + Gu @ Vu[k]
 
     out = np.empty((n, lf.n_z))
-    with interrupts.polling():
+    from vdcgraph.analysis.stability import blas_threads
+
+    with interrupts.polling(), blas_threads(sys.n):
         k_end, snaps = lifted.run(lf, np.concatenate([x, s]), Vu, n, out, stop=interrupts.requested,
                                   progress=progress, snapshot_every=snapshot_every, n_plant=sys.n_plant,
                                   step_one=step_one)
