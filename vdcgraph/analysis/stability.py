@@ -41,7 +41,7 @@ def blas_threads(n: int) -> Any:
     scipy's OpenBLAS alike, also once they are loaded: what setting ``OMP_NUM_THREADS`` cannot do)."""
     from threadpoolctl import threadpool_limits
 
-    return threadpool_limits(limits=1 if n < _ONE_THREAD_BELOW else None, user_api="blas")
+    return threadpool_limits(limits=1 if n < _ONE_THREAD_BELOW else None, user_api="blas")  # None: as they are
 
 
 @dataclass(frozen=True)

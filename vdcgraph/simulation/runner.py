@@ -120,8 +120,16 @@ def _simulate(model: Any, duration: float | None, *, progress: Callable[[int, in
         raise ConfigError(f"duration must be finite, > 0 and at most {MAX_STEPS} steps of dt = {dt:g} s "
                           f"(got {T:g} s)")
     n = int(steps(T, dt))
-    P = plant if plant is not None else plant_mod.build_plant(model)
-    C = controller if controller is not None else control.build(model)
+    from vdcgraph.analysis.stability import blas_threads
+
+    # The plant's eigenproblem and its many 3x3 exponentials are small BLAS work that OpenBLAS's threads slow
+    # down on a busy machine (system1_robust, load ~10 on 2 cores: 0.9-1.1 s -> 2 ms). The reference engine keeps
+    # the default threads:
+    # its results are the stored references of tests/test_one_path_reference.py to 1e-10, and chain10's move
+    # by more than that with the thread count.
+    with blas_threads(0 if engine != "reference" else 10**9):
+        P = plant if plant is not None else plant_mod.build_plant(model)
+        C = controller if controller is not None else control.build(model)
     t = np.arange(n) * dt
     ref = C.reference(t)
     names = control.log_names(C)
