@@ -65,14 +65,14 @@ def test_noise_loads_and_snapshots(robot_variant):
 def test_divergence_is_the_reference_loops(robot_variant):
     """A diverging run trips the guard and is run again by the reference loop: the same stop, the same data."""
     model = robot_variant("paper_system1.yaml", {"flexible_modes: 3": "flexible_modes: all"})
-    a = vdcgraph.simulate(model, duration=10.0, engine="reference")
-    b = vdcgraph.simulate(model, duration=10.0, engine="auto")
+    a = vdcgraph.simulate(model, duration=60.0, engine="reference")
+    b = vdcgraph.simulate(model, duration=60.0, engine="auto")  # long enough for auto to lift it
     assert a.diverged and b.diverged
     assert a.summary["diverged_at"] == b.summary["diverged_at"]
     assert a.summary["diverged_reason"] == b.summary["diverged_reason"]
     np.testing.assert_array_equal(a["f_B"], b["f_B"])
     with pytest.raises(ValueError, match="lifted"):
-        vdcgraph.simulate(model, duration=10.0, engine="lifted")
+        vdcgraph.simulate(model, duration=60.0, engine="lifted")
 
 
 def test_quantization_and_observers_take_the_reference_loop(robot_variant):

@@ -162,7 +162,8 @@ def _simulate(model: Any, duration: float | None, *, progress: Callable[[int, in
         if engine == "structured" or (engine == "auto" and P.n_state + C.n_state > _LIFT_MAX_STATES):
             fast = _structured_loop(*args, meas_log, ctrl_log, limit, progress, snapshot_every)
         else:
-            fast = _lifted_loop(*args, len(names), meas_log, ctrl_log, limit, progress, snapshot_every)
+            fast = _lifted_loop(*args, len(names), meas_log, ctrl_log, limit, progress, snapshot_every,
+                                short_to_reference=engine == "auto")
     if engine in ("lifted", "structured") and fast is None:
         raise ValueError(f"engine {engine!r} needs a linear plant and controller, no quantization, no observer "
                          "and no divergence")
@@ -210,7 +211,7 @@ def _simulate(model: Any, duration: float | None, *, progress: Callable[[int, in
 def _lifted_loop(P: Any, C: Any, x: np.ndarray, s: np.ndarray, ref: np.ndarray, noise: np.ndarray | None,
                  load_G: np.ndarray | None, load_values: np.ndarray, n_log: int, meas_log: np.ndarray,
                  ctrl_log: np.ndarray, limit: float, progress: Any,
-                 snapshot_every: int | None) -> tuple[int, list[Any]] | None:
+                 snapshot_every: int | None, short_to_reference: bool = False) -> tuple[int, list[Any]] | None:
     """The linear closed loop in blocks (:mod:`vdcgraph.simulation.lifted`): ``(k_end, snapshots)``, or None
     where it does not apply or the run trips the divergence guard (the reference loop then runs it)."""
     from vdcgraph.simulation import lifted
@@ -225,7 +226,10 @@ def _lifted_loop(P: Any, C: Any, x: np.ndarray, s: np.ndarray, ref: np.ndarray, 
         parts.append(load_values)
     V = np.hstack(parts)
     cols = np.flatnonzero(np.any(V != 0.0, axis=0))  # inputs that stay 0 over the run cost nothing
-    lf = lifted.lift(sys, cols)
+    L = lifted.block_length(sys.n, sys.H.shape[0], cols.size)
+    if short_to_reference and n * 1e-5 < L * sys.n**3 / 3e9:  # lifting (~L n^3) would cost more than it saves
+        return None
+    lf = lifted.lift(sys, cols, L)
     if not lf.finite:
         return None
     n_pad = -(-n // lf.L) * lf.L
