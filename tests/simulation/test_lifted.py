@@ -113,3 +113,18 @@ def test_structured_engine_on_a_chain():
     for key in ("x", "s"):
         np.testing.assert_allclose(b.snapshots[key], a.snapshots[key], rtol=0,
                                    atol=1e-9 * np.abs(a.snapshots[key]).max())
+
+
+@pytest.mark.parametrize("engine", ["lifted", "structured"])
+def test_interrupt_and_progress(monkeypatch, engine):
+    """A stop request ends a fast run at a block boundary with what was computed; progress is reported."""
+    from vdcgraph import interrupts
+
+    model = vdcgraph.load_robot(ROBOTS / "system1_robust.yaml")
+    calls = []
+    r = vdcgraph.simulate(model, duration=5.0, engine=engine, progress=lambda k, n: calls.append((k, n)))
+    assert calls[0] == (0, 5001) and calls[-1] == (5001, 5001) and 10 <= len(calls) <= 200
+    assert not r.summary["interrupted"]
+    monkeypatch.setattr(interrupts._STATE, "signum", 15)
+    r = vdcgraph.simulate(model, duration=5.0, engine=engine)
+    assert r.summary["interrupted"] and r.t.size == 0

@@ -7,7 +7,7 @@ With the small-motion plant (exact zero-order hold of its modal oscillators, ``x
 
     w_(k+1) = Phi w_k + Gam v_k,        z_k = H w_k + J v_k,        z = [y_measured; u; log]       (L1)
 
-(docs/theory.md, "Speed"). Lifting (L1) over a block of L samples,
+(docs/speed.md). Lifting (L1) over a block of L samples,
 
     w_(b+1) = Phi^L w_b + R V_b,        Z_b = O w_b + T V_b                                            (L2)
 
@@ -220,8 +220,8 @@ def run(lifted: Lifted, w0: NDArray[np.float64], V: NDArray[np.float64], n_steps
     """
     L, n_z = lifted.L, lifted.n_z
     n_blocks = -(-n_steps // L)
-    per_chunk = max(1, min(n_blocks, 4096 // L))
     report = max(1, n_steps // 100)
+    per_chunk = max(1, min(n_blocks, 4096 // L, report // L))  # ~100 chunks: progress and stop requests
     w = np.array(w0, dtype=float)
     snaps: list[tuple[int, NDArray[np.float64], NDArray[np.float64]]] = []
     A_L, Rt, Ot, Tt = lifted.A_L, lifted.Rt, lifted.Ot, lifted.Tt
