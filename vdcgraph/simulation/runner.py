@@ -227,7 +227,10 @@ def _lifted_loop(P: Any, C: Any, x: np.ndarray, s: np.ndarray, ref: np.ndarray, 
     V = np.hstack(parts)
     cols = np.flatnonzero(np.any(V != 0.0, axis=0))  # inputs that stay 0 over the run cost nothing
     L = lifted.block_length(sys.n, sys.H.shape[0], cols.size)
-    if short_to_reference and n * 1e-5 < L * sys.n**3 / 3e9:  # lifting (~L n^3) would cost more than it saves
+    # Lifting costs about L (n_z + n_v) n^2 + 2 log2(L) n^3 multiply-adds (the powers of Phi); a reference
+    # step about 10 us: a run too short to pay for it stays on the reference loop.
+    setup = (L * (sys.H.shape[0] + cols.size) * sys.n**2 + 2 * math.log2(L) * sys.n**3) / 2e9  # [s]
+    if short_to_reference and n * 1e-5 < setup:
         return None
     lf = lifted.lift(sys, cols, L)
     if not lf.finite:
