@@ -65,14 +65,14 @@ def test_noise_loads_and_snapshots(robot_variant):
 def test_divergence_is_the_reference_loops(robot_variant):
     """A diverging run trips the guard and is run again by the reference loop: the same stop, the same data."""
     model = robot_variant("paper_system1.yaml", {"flexible_modes: 3": "flexible_modes: all"})
-    a = vdcgraph.simulate(model, duration=10.0, engine="reference")
-    b = vdcgraph.simulate(model, duration=10.0, engine="auto")
+    a = vdcgraph.simulate(model, duration=60.0, engine="reference")
+    b = vdcgraph.simulate(model, duration=60.0, engine="auto")  # long enough for auto to lift it
     assert a.diverged and b.diverged
     assert a.summary["diverged_at"] == b.summary["diverged_at"]
     assert a.summary["diverged_reason"] == b.summary["diverged_reason"]
     np.testing.assert_array_equal(a["f_B"], b["f_B"])
     with pytest.raises(ValueError, match="lifted"):
-        vdcgraph.simulate(model, duration=10.0, engine="lifted")
+        vdcgraph.simulate(model, duration=60.0, engine="lifted")
 
 
 def test_quantization_and_observers_take_the_reference_loop(robot_variant):
@@ -113,3 +113,18 @@ def test_structured_engine_on_a_chain():
     for key in ("x", "s"):
         np.testing.assert_allclose(b.snapshots[key], a.snapshots[key], rtol=0,
                                    atol=1e-9 * np.abs(a.snapshots[key]).max())
+
+
+@pytest.mark.parametrize("engine", ["lifted", "structured"])
+def test_interrupt_and_progress(monkeypatch, engine):
+    """A stop request ends a fast run at a block boundary with what was computed; progress is reported."""
+    from vdcgraph import interrupts
+
+    model = vdcgraph.load_robot(ROBOTS / "system1_robust.yaml")
+    calls = []
+    r = vdcgraph.simulate(model, duration=5.0, engine=engine, progress=lambda k, n: calls.append((k, n)))
+    assert calls[0] == (0, 5001) and calls[-1] == (5001, 5001) and 10 <= len(calls) <= 200
+    assert not r.summary["interrupted"]
+    monkeypatch.setattr(interrupts._STATE, "signum", 15)
+    r = vdcgraph.simulate(model, duration=5.0, engine=engine)
+    assert r.summary["interrupted"] and r.t.size == 0

@@ -120,8 +120,16 @@ def _simulate(model: Any, duration: float | None, *, progress: Callable[[int, in
         raise ConfigError(f"duration must be finite, > 0 and at most {MAX_STEPS} steps of dt = {dt:g} s "
                           f"(got {T:g} s)")
     n = int(steps(T, dt))
-    P = plant if plant is not None else plant_mod.build_plant(model)
-    C = controller if controller is not None else control.build(model)
+    from vdcgraph.analysis.stability import blas_threads
+
+    # The plant's eigenproblem and its many 3x3 exponentials are small BLAS work that OpenBLAS's threads slow
+    # down on a busy machine (system1_robust, load ~10 on 2 cores: 0.9-1.1 s -> 2 ms). The reference engine keeps
+    # the default threads:
+    # its results are the stored references of tests/test_one_path_reference.py to 1e-10, and chain10's move
+    # by more than that with the thread count.
+    with blas_threads(0 if engine != "reference" else 10**9):
+        P = plant if plant is not None else plant_mod.build_plant(model)
+        C = controller if controller is not None else control.build(model)
     t = np.arange(n) * dt
     ref = C.reference(t)
     names = control.log_names(C)
@@ -154,7 +162,8 @@ def _simulate(model: Any, duration: float | None, *, progress: Callable[[int, in
         if engine == "structured" or (engine == "auto" and P.n_state + C.n_state > _LIFT_MAX_STATES):
             fast = _structured_loop(*args, meas_log, ctrl_log, limit, progress, snapshot_every)
         else:
-            fast = _lifted_loop(*args, len(names), meas_log, ctrl_log, limit, progress, snapshot_every)
+            fast = _lifted_loop(*args, len(names), meas_log, ctrl_log, limit, progress, snapshot_every,
+                                short_to_reference=engine == "auto")
     if engine in ("lifted", "structured") and fast is None:
         raise ValueError(f"engine {engine!r} needs a linear plant and controller, no quantization, no observer "
                          "and no divergence")
@@ -202,7 +211,7 @@ def _simulate(model: Any, duration: float | None, *, progress: Callable[[int, in
 def _lifted_loop(P: Any, C: Any, x: np.ndarray, s: np.ndarray, ref: np.ndarray, noise: np.ndarray | None,
                  load_G: np.ndarray | None, load_values: np.ndarray, n_log: int, meas_log: np.ndarray,
                  ctrl_log: np.ndarray, limit: float, progress: Any,
-                 snapshot_every: int | None) -> tuple[int, list[Any]] | None:
+                 snapshot_every: int | None, short_to_reference: bool = False) -> tuple[int, list[Any]] | None:
     """The linear closed loop in blocks (:mod:`vdcgraph.simulation.lifted`): ``(k_end, snapshots)``, or None
     where it does not apply or the run trips the divergence guard (the reference loop then runs it)."""
     from vdcgraph.simulation import lifted
@@ -217,7 +226,13 @@ def _lifted_loop(P: Any, C: Any, x: np.ndarray, s: np.ndarray, ref: np.ndarray, 
         parts.append(load_values)
     V = np.hstack(parts)
     cols = np.flatnonzero(np.any(V != 0.0, axis=0))  # inputs that stay 0 over the run cost nothing
-    lf = lifted.lift(sys, cols)
+    L = lifted.block_length(sys.n, sys.H.shape[0], cols.size)
+    # Lifting costs about L (n_z + n_v) n^2 + 2 log2(L) n^3 multiply-adds (the powers of Phi); a reference
+    # step about 10 us: a run too short to pay for it stays on the reference loop.
+    setup = (L * (sys.H.shape[0] + cols.size) * sys.n**2 + 2 * math.log2(L) * sys.n**3) / 2e9  # [s]
+    if short_to_reference and n * 1e-5 < setup:
+        return None
+    lf = lifted.lift(sys, cols, L)
     if not lf.finite:
         return None
     n_pad = -(-n // lf.L) * lf.L
@@ -229,7 +244,9 @@ def _lifted_loop(P: Any, C: Any, x: np.ndarray, s: np.ndarray, ref: np.ndarray, 
         return sys.Phi @ w + Gu @ Vu[k]
 
     out = np.empty((n, lf.n_z))
-    with interrupts.polling():
+    from vdcgraph.analysis.stability import blas_threads
+
+    with interrupts.polling(), blas_threads(sys.n):
         k_end, snaps = lifted.run(lf, np.concatenate([x, s]), Vu, n, out, stop=interrupts.requested,
                                   progress=progress, snapshot_every=snapshot_every, n_plant=sys.n_plant,
                                   step_one=step_one)
