@@ -241,8 +241,10 @@ def test_bad_plant_model_is_a_located_error(tmp_path):
 
 
 def test_large_motion_with_vdc_controller_is_refused(tmp_path):
+    # A pivot chain is in the large-motion law (rule 8); a clamped base is not.
     text = TWO_LINK.replace("  type: open_loop\n  moment: {type: constant, value: 0.3}\n  torques:\n"
                             "    elbow: {type: constant, value: -0.08}\n", "  type: vdc\n")
+    text = text.replace("actuation: pivot, k_mB: 0", "actuation: clamped")
     with pytest.raises(ConfigError) as err:
         vdcgraph.load_robot(_write(tmp_path, text))
     assert "plant.model" in str(err.value) and "open_loop" in str(err.value) and ":" in str(err.value).split()[0]

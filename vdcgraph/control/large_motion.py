@@ -28,6 +28,7 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
+from vdcgraph.control.large_chain import ChainLargeVDC, build_chain_controller
 from vdcgraph.control.linear import LinearController, compile_linear
 from vdcgraph.control.solver import GraphVDC, build_graph_solver
 
@@ -125,8 +126,12 @@ class LargeMotionVDC:
 
 
 def build_large_motion_controller(model: Any, dT: float, *, compiled: bool = True
-                                  ) -> LargeMotionVDC | LinearController:
+                                  ) -> LargeMotionVDC | LinearController | ChainLargeVDC:
     """The large-motion VDC controller of a robot (``plant: {model: large_motion}``, ``controller: vdc``).
+
+    A pivot base with one link: today's solver on the lifted measurements (this module). A pivot base
+    carrying a chain of links and joints: the chain law of :mod:`vdcgraph.control.large_chain` (its
+    coefficients vary with the desired joint angles, so it is not compiled to one matrix).
 
     Parameters
     ----------
@@ -134,8 +139,10 @@ def build_large_motion_controller(model: Any, dT: float, *, compiled: bool = Tru
     dT : float
         Control period [s].
     compiled : bool
-        Compile the (linear) readable step to one matrix (default) or return it.
+        Compile the (linear) readable step of the pivot law to one matrix (default) or return it.
     """
+    if model.of_type("revolute_joint"):
+        return build_chain_controller(model, dT)
     inner = build_graph_solver(model, dT)
     link = next(s for s in model.subsystems if s.type == "flexible_link")
     ctrl = LargeMotionVDC(inner=inner, L=lift_matrix(model), length=float(link.params.length))

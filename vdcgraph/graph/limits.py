@@ -20,9 +20,10 @@ The rules (docs/format.md, "What the solver supports"):
 7. ``controller.tip_lowpass`` belongs to the marching (the series filters the tip signals with its jet
    filter, ``jet_cutoff``);
 8. with ``plant: {model: large_motion}`` (frames that turn through any angle, docs/theory.md section 6b):
-   a pivot base carrying one flexible link (orientation +1) with the end effector at its tip. Joints,
-   rigid bodies, free or clamped bases and chains of links in large motion need the frame-to-frame maps
-   of section 6b that are not written yet: such a robot runs in open loop only.
+   a pivot base carrying a serial chain ``link (-> joint -> link)* -> end effector`` of types the
+   large-motion law handles (``behaviour.large_motion_law``), no rigid cuts (locked joints), every link
+   orientation +1, and (with joints) ``propagation: series``. Rigid bodies, free or clamped bases and
+   branches in large motion have no frame-to-frame law yet: such a robot runs in open loop only.
 """
 
 from __future__ import annotations
@@ -131,24 +132,45 @@ def vdc_limits(model: Any) -> list[Limit]:
 
 
 def _large_motion_limits(model: Any) -> list[Limit]:
-    """Rule 8: what the large-motion VDC law supports (a pivot base carrying one flexible link)."""
+    """Rule 8: what the large-motion VDC laws support (a pivot base carrying a serial chain)."""
     subs = model.subsystems
     root = subs[model.root]
-    links = [s for s in subs if s.type_info.behaviour.beam]
-    others = sorted({s.type for s in subs if not s.type_info.behaviour.large_motion_law})
     actuation = getattr(root.params, "actuation", "free")
     why = []
     if actuation != "pivot":
         why.append(f"a {actuation} base (supported: pivot)")
-    if len(links) != 1:
-        why.append(f"{len(links)} flexible links (supported: one)")
+    others = sorted({s.type for s in subs if not s.type_info.behaviour.large_motion_law})
     if others:
         why.append(f"subsystems of type {', '.join(others)} (supported: none)")
-    if len(links) == 1 and float(getattr(links[0].params, "orientation", 1)) != 1.0:
-        why.append("a link with orientation -1 (supported: +1)")
+    welds = [s.name for s in subs if s.index != root.index and _rigid_cut(s)]
+    if welds:
+        why.append(f"rigid cuts (locked joints: {', '.join(welds)}; supported: none)")
+    # The chain alternates beams and hinges from the base to the end effector.
+    i, hinges, beam_next = root.index, 0, True
+    while not subs[i].type_info.carries_task:
+        kids = subs[i].children
+        if len(kids) != 1:
+            why.append(f"{subs[i].name} carries {len(kids)} subsystems (supported: a serial chain)")
+            break
+        c = subs[kids[0]]
+        beam = bool(c.type_info.behaviour.beam)
+        if c.type_info.carries_task:
+            if not subs[i].type_info.behaviour.beam:
+                why.append(f"the end effector {c.name} after {subs[i].name} (supported: at a link's tip)")
+            break
+        if beam != beam_next:
+            why.append(f"{c.name} after {subs[i].name} (supported: links and joints alternating, a link first)")
+            break
+        if beam and float(getattr(c.params, "orientation", 1)) != 1.0:
+            why.append(f"the link {c.name} with orientation -1 (supported: +1)")
+        hinges += not beam
+        beam_next = not beam_next
+        i = c.index
+    if hinges and model.controller.propagation != "series":
+        why.append(f"joints with propagation: {model.controller.propagation} (supported: series)")
     if not why:
         return []
     return [Limit("plant.model", "the VDC law for frames that turn (plant model 'large_motion') supports a "
-                                 "pivot base carrying one flexible link with the end effector at its tip; "
+                                 "pivot base carrying a serial chain link (-> joint -> link)* -> end effector; "
                                  f"this robot has {'; '.join(why)}: the frame-to-frame maps for it are not "
                                  "written yet (docs/theory.md section 6b); use controller: {type: open_loop}")]

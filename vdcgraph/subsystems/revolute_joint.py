@@ -74,6 +74,7 @@ class RevoluteJointBehaviour(Behaviour):
     input_order = 1
     units: ClassVar[dict[str, str]] = {"q": "rad", "qd": "rad/s", "tau": "N m"}
     has_law = True
+    large_motion_law = True  # the chain law of vdcgraph.control.large_chain (docs/theory.md section 6b)
     plot_tab = "Joint"
 
     def rigid_cut(self, params: RevoluteJointParams) -> bool:
