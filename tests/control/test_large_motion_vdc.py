@@ -1,6 +1,6 @@
-"""VDC for a flexible link whose frame turns (docs/theory.md section 6b), on the large-motion plant.
+"""VDC for flexible links whose frames turn (docs/theory.md section 6b), on the large-motion plant.
 
-robots/rotary_large.yaml: System I on a pivot turned by pi/2 in 2 s. Issue 15's bars: tip error in the
+robots/rotary_large.yaml: System I on a pivot turned by pi/2 in 2 s; robots/two_link_large.yaml below. Issue 15's bars: tip error in the
 plane at most 1 mm during the move and 1e-5 m 5 s after it; robust at EI x0.8 / x1.25; the small-motion
 limit equals today's linear controller; a rigid computed-torque law leaves the link ringing.
 """
@@ -12,7 +12,8 @@ import pytest
 
 import vdcgraph
 from vdcgraph.control import build_controller
-from vdcgraph.control.baseline import RigidComputedTorque
+from vdcgraph.control.baseline import RigidComputedTorque, RigidComputedTorqueTwoLink, rigid_two_link_torques
+from vdcgraph.control.large_chain import CUT_ROWS
 from vdcgraph.errors import ConfigError
 
 MOVE = 2.0  # [s] the move's duration
@@ -109,3 +110,150 @@ def test_stability_and_audit_refuse_the_large_motion_plant_located(capsys):
         assert main([command, "rotary_large"]) == 2
         err = capsys.readouterr().err
         assert "rotary_large.yaml" in err and "small_motion" in err and "Traceback" not in err
+
+
+# ------------------------------------------------------------------------------------ two links (chain law)
+# robots/two_link_large.yaml: two 0.75 m System I links, shoulder (pivot hub) and elbow each 1 rad in 3 s.
+# Issue 15's bars: tip error in the plane at most 2 mm during the move and 1e-5 m 5 s after it.
+
+MOVE2 = 3.0
+SETTLED2 = MOVE2 + 5.0
+
+
+def _errors2(result):
+    t, e = result.t, result.series["tip_error"]
+    return float(e[t <= MOVE2].max()), float(e[t >= SETTLED2].max())
+
+
+@pytest.fixture(scope="module")
+def two_link_run():
+    model = vdcgraph.load_robot("two_link_large").with_overrides(simulation={"duration": SETTLED2 + 0.3})
+    return vdcgraph.simulate(model)
+
+
+def test_two_links_track_the_joint_move(two_link_run):
+    r = two_link_run
+    assert not r.summary["diverged"]
+    during, after = _errors2(r)
+    assert during <= 2.0e-3, during  # measured 2.72e-4 m
+    assert after <= 1.0e-5, after  # measured 7.0e-9 m
+    assert r.series["hub.phi"][-1] == pytest.approx(1.0, abs=1e-6)
+    assert r.series["elbow.q"][-1] == pytest.approx(1.0, abs=1e-6)
+    # The tip where the rigid arm at (1, 1) rad puts it: the error is a distance in the plane.
+    x, y = 0.75 * (np.cos(1.0) + np.cos(2.0)), 0.75 * (np.sin(1.0) + np.sin(2.0))
+    assert np.hypot(r.series["tip.x"][-1] - x, r.series["tip.y"][-1] - y) < 1e-5
+    assert 1.0 < r.summary["peak_m_B"] < 1.3  # measured 1.161 N m (rigid arm: 1.160 N m)
+
+
+@pytest.mark.parametrize("plant", ["EI_scale: 0.8", "EI_scale: 1.25"])
+def test_two_links_robust_to_the_stiffness(robot_variant, plant):
+    model = robot_variant("two_link_large.yaml", {"zeta: 0.002": f"zeta: 0.002\n  {plant}"})
+    r = vdcgraph.simulate(model.with_overrides(simulation={"duration": SETTLED2 + 0.3}))
+    assert not r.summary["diverged"]
+    during, after = _errors2(r)
+    assert during <= 2.0e-3 and after <= 1.0e-5, (during, after)  # measured 3.63e-4 / 2.07e-4; 9.3e-9 / 5.2e-9
+
+
+def _lifted_small_motion(S):
+    """The small-motion controller's measurements from a large-motion run (the lift written out: each
+    link's base and tip position and slope in the fixed frame, to first order)."""
+    phi, q = S["hub.phi"], S["elbow.q"]
+    y1l, y1p = 0.75 * phi + S["link1.yl"], phi + S["link1.ypl"]
+    y2p0 = y1p + q
+    y2l, y2p = y1l + 0.75 * y2p0 + S["link2.yl"], y2p0 + S["link2.ypl"]
+    return np.column_stack([0.0 * phi, phi, y1l, y1p, y1l, y2p0, y2l, y2p, q])
+
+
+def test_two_links_small_motion_limit_equals_the_linear_controller(robot_variant):
+    """At 1e-3 of the motion the chain law's commands are today's linear controller's (same measurements)."""
+    model = robot_variant("two_link_large.yaml", {"distance: 2.25,": "distance: 2.25e-3,",
+                                                  "distance: 1.0,": "distance: 1.0e-3,"})
+    model = model.with_overrides(simulation={"duration": 4.0})
+    big = vdcgraph.simulate(model)
+    lin = build_controller(model.with_overrides(plant={"model": "small_motion"}))
+    Y = _lifted_small_motion(big.series)
+    ref = lin.reference(big.t)
+    s = lin.initial_state(Y[0])
+    u = np.zeros(2)
+    cmd = np.zeros((big.t.size, 2))
+    for k in range(big.t.size):
+        lin.step(s, Y[k], ref[k], u)
+        cmd[k] = u
+    for i, name in enumerate(("m_B", "elbow.tau")):
+        peak = np.abs(big[name]).max()
+        assert peak > 3e-4  # real commands (1.17e-3, 3.9e-4 N m)
+        assert np.abs(big[name] - cmd[:, i]).max() <= 1e-6 * peak  # measured 1.5e-7, 2.5e-7
+
+
+def test_two_links_rigid_limit_equals_rigid_inverse_dynamics(robot_variant):
+    """EI x 1e6 (plant and law): the torques are the closed-form rigid two-link inverse dynamics to 1 %."""
+    model = robot_variant("two_link_large.yaml", {"EI: 500": "EI: 5.0e8"}).with_overrides(
+        simulation={"duration": MOVE2 + 0.2})
+    r = vdcgraph.simulate(model)
+    assert not r.summary["diverged"]
+    qd = r.controller.desired_angles(r.controller.reference(r.t))
+    t1, t2 = rigid_two_link_torques(0.95 * 0.75, 0.75, qd[:, 0, :3].T, qd[:, 1, :3].T)
+    for name, closed in (("m_B", t1), ("elbow.tau", t2)):
+        peak = np.abs(closed).max()
+        assert np.abs(r[name] - closed).max() <= 0.01 * peak, name  # measured 0.17 %, 0.15 %
+    # The Coriolis and centripetal terms matter at this speed: without them the elbow is off by far more.
+    I, h = 0.95 * 0.75**3 / 3, 0.95 * 0.75**3 / 2
+    no_coriolis = t2 - h * np.sin(qd[:, 1, 0]) * qd[:, 0, 1] ** 2
+    assert np.abs(r["elbow.tau"] - no_coriolis).max() > 0.05 * np.abs(t2).max()
+
+
+def test_two_links_rigid_computed_torque_tracks_worse(two_link_run):
+    """Versus doing nothing: rigid computed torque on the same plant and move (same filter on its feedback)."""
+    model = two_link_run.model
+    ct = vdcgraph.simulate(model, controller=RigidComputedTorqueTwoLink.of(model, w_c=5.0))
+    assert not ct.summary["diverged"]
+    t = ct.t
+    e_vdc, e_ct = two_link_run.series["tip_error"], ct.series["tip_error"]
+    assert e_ct[t <= MOVE2].max() > 4.0 * e_vdc[t <= MOVE2].max()  # measured 1.42 mm vs 0.27 mm
+    after = (t >= MOVE2) & (t <= MOVE2 + 0.5)
+    assert e_ct[after].max() > 3.0 * e_vdc[after].max()  # measured 7.8e-4 m vs 1.8e-4 m
+
+
+def test_two_links_cut_flows_agree_from_both_sides(two_link_run):
+    """The elbow cut's logged V_r, V, F_r on link 1's tip (frame A) and link 2's base (frame B): the wrenches
+    are F_A = U F_B, the velocity errors U^T dV_A = dV_B (translation) and dV_B - dV_A = the joint's rate
+    error (rotation), so p = (V_r - V).(F_r - F) agrees from both sides for any F with F_A = U F_B."""
+    S, t = two_link_run.series, two_link_run.t
+    k = t <= MOVE2 + 1.0
+
+    def rows(side, v):
+        return np.column_stack([S[f"cut1.{side}.{v}_{q}"][k] for q in CUT_ROWS])
+
+    q = S["cut1.U"][k]
+    c, s = np.cos(q), np.sin(q)
+
+    def to_b(v):
+        return np.column_stack([c * v[:, 0] + s * v[:, 1], -s * v[:, 0] + c * v[:, 1], v[:, 2]])
+
+    FA, FB = rows("A", "F_r"), rows("B", "F_r")
+    assert np.abs(FB).max() > 0.1  # the cut carries link 2's inertia (N)
+    assert np.abs(to_b(FA) - FB).max() <= 1e-12 * np.abs(FB).max()
+    assert np.abs(to_b(rows("A", "V_r")) - rows("B", "V_r"))[:, :2].max() <= 1e-12
+    dA, dB = rows("A", "V_r") - rows("A", "V"), rows("B", "V_r") - rows("B", "V")
+    scale = np.abs(dB[:, :2]).max()
+    assert scale > 1e-5
+    assert np.abs(to_b(dA)[:, :2] - dB[:, :2]).max() <= 2e-3 * scale  # measured 7.6e-4 (backward differences)
+    pA, pB = (dA * FA).sum(axis=1), (dB * FB).sum(axis=1)
+    joint = (dB[:, 2] - dA[:, 2]) * FB[:, 2]  # the joint's own term (the rotation rate error times m)
+    assert np.abs(pA + joint - pB).max() <= 2e-3 * np.abs(pB).max()
+    # The rotation rows differ by the elbow's rate error relative to q_d: the law's (q_r - q_d) rate minus
+    # the backward difference (38) of the measured q - q_d.
+    C = two_link_run.controller
+    q_d = C.desired_angles(C.reference(t))[:, 1, :2]
+    rel = S["elbow.q"] - q_d[:, 0]
+    rate = np.diff(rel, prepend=rel[0]) / 1e-3
+    assert np.abs((dB[:, 2] - dA[:, 2]) - (S["elbow.qd_r"] - q_d[:, 1] - rate)[k])[5:].max() <= 1e-9
+
+
+def test_two_links_frozen_time_curve():
+    """The frozen-time spectral radius along the move (not a certificate; the runs above confirm it)."""
+    from vdcgraph.analysis.frozen_time import frozen_time_radius
+
+    curve = frozen_time_radius(vdcgraph.load_robot("two_link_large"), [0.0, 1.5, 3.0])
+    assert "NOT a certificate" in curve.text()
+    assert (curve.radius < 1.0).all(), curve.text()  # measured 0.998338, 0.999813, 0.998542

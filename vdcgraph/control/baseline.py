@@ -135,9 +135,12 @@ def rigid_two_link_torques(m: float, L: float, th: NDArray[np.float64], q: NDArr
 @dataclass
 class RigidComputedTorqueTwoLink:
     """Rigid-body computed torque for two equal links on a pivot and an elbow (the chain of
-    robots/two_link_large.yaml): ``tau = M(q) (qdd_d + LP[2 zeta_c w_c e_t + w_c^2 e]) + c(q, q_t)`` with the
-    closed-form rigid two-link model (:func:`rigid_two_link_torques`) on the measured hub angle and elbow,
-    blind to the deflection; LP the robot's ``base_damper`` cascade on each joint's feedback.
+    robots/two_link_large.yaml), blind to the deflection:
+    ``tau = M(q_d) (qdd_d + LP[2 zeta_c w_c e_t + w_c^2 e]) + c(q_d, q_d,t)`` with the closed-form rigid
+    two-link model (:func:`rigid_two_link_torques`), e the error of the measured hub angle and elbow, LP the
+    robot's ``base_damper`` cascade on each joint's feedback. (The model is evaluated on the desired motion:
+    with the measured rates in its Coriolis terms, rate feedback at the massless elbow excites the stiff
+    modes at every sample and the plant's step fails within 4 s, even with w_c = 0.)
 
     Attributes
     ----------
@@ -154,7 +157,10 @@ class RigidComputedTorqueTwoLink:
     w_c: float = 5.0
     zeta_c: float = 1.0
     input_names: tuple[str, ...] = ("m_B", "elbow.tau")
-    log_names: tuple[str, ...] = ("theta_d", "q_d")
+
+    @property
+    def log_names(self) -> tuple[str, ...]:
+        return ("theta_d", "q_d") + self.input_names
 
     @property
     def n_state(self) -> int:
@@ -179,12 +185,12 @@ class RigidComputedTorqueTwoLink:
             e, ed = qd[k, 0] - y[k][0], qd[k, 1] - y[k][1]
             blk = slice(k * self.order, (k + 1) * self.order)
             acc.append(qd[k, 2] + _cascade(s, blk, self.pole, 2.0 * self.zeta_c * self.w_c * ed + self.w_c**2 * e))
-        th = np.array([[y[0][0]], [y[0][1]], [acc[0]]])
-        q = np.array([[y[1][0]], [y[1][1]], [acc[1]]])
+        th = np.array([[qd[0, 0]], [qd[0, 1]], [acc[0]]])
+        q = np.array([[qd[1, 0]], [qd[1, 1]], [acc[1]]])
         t1, t2 = rigid_two_link_torques(self.mass, self.length, th, q)
         u[0], u[1] = t1[0], t2[0]
         if log is not None:
-            log[:] = qd[0, 0], qd[1, 0]
+            log[:] = qd[0, 0], qd[1, 0], u[0], u[1]
 
     @classmethod
     def of(cls, model: Any, **gains: float) -> RigidComputedTorqueTwoLink:
