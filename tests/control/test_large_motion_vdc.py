@@ -257,3 +257,28 @@ def test_two_links_frozen_time_curve():
     curve = frozen_time_radius(vdcgraph.load_robot("two_link_large"), [0.0, 1.5, 3.0])
     assert "NOT a certificate" in curve.text()
     assert (curve.radius < 1.0).all(), curve.text()  # measured 0.998338, 0.999813, 0.998542
+
+
+def test_rotary_hub_cut_flows_from_both_sides(robot_variant):
+    """rotary_large's hub cut from the link's side (its logged required base rate omega_r = ydp_r0 and
+    moment m_Br, the lifted hub rate (38)) and from the hub's (its law m_B = m_Br + k_mB LP(omega_r - omega)):
+    the logged values are the ones the hub law acts on, so p = (omega_r - omega)(m_Br - m_B) is one number."""
+    from vdcgraph.control.filters import lowpass_pole
+
+    model = robot_variant("rotary_large.yaml").with_overrides(simulation={"duration": 1.0})
+    r = vdcgraph.simulate(model)
+    S = r.series
+    assert np.abs(S["yd_r0"]).max() <= 1e-12  # the pin: no lateral required velocity at the base (released)
+    omega = np.diff(S["hub.phi"], prepend=S["hub.phi"][0]) / 1e-3
+    e = S["ydp_r0"] - omega
+    a = lowpass_pole(10.0, 1e-3)
+    lp = e.copy()
+    for _ in range(4):  # the robot's base_damper: 4 first-order low-passes at 10 Hz
+        y, out = 0.0, np.zeros_like(lp)
+        for k, v in enumerate(lp):
+            y = a * y + (1.0 - a) * v
+            out[k] = y
+        lp = out
+    assert np.abs(S["m_B"] - S["m_Br"] - 2.5 * lp).max() <= 1e-9 * np.abs(S["m_B"]).max()
+    p_link = e * (S["m_Br"] - S["m_B"])
+    assert np.abs(p_link).max() > 0.0 and np.abs(p_link + 2.5 * e * lp).max() <= 1e-9 * np.abs(p_link).max()
