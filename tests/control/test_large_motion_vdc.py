@@ -282,3 +282,26 @@ def test_rotary_hub_cut_flows_from_both_sides(robot_variant):
     assert np.abs(S["m_B"] - S["m_Br"] - 2.5 * lp).max() <= 1e-9 * np.abs(S["m_B"]).max()
     p_link = e * (S["m_Br"] - S["m_B"])
     assert np.abs(p_link).max() > 0.0 and np.abs(p_link + 2.5 * e * lp).max() <= 1e-9 * np.abs(p_link).max()
+
+
+def test_jet_products_and_rotations():
+    """The chain law's jet arithmetic: Leibniz products against polynomial products, sin/cos of q(t) = w t + c
+    against w^k sin(w t + c + k pi/2), and of a quadratic q(t) against the chain rule written out."""
+    import math
+
+    from numpy.polynomial import polynomial as P
+
+    from vdcgraph.control.large_chain import leibniz, sin_cos_jets
+
+    fac = np.array([math.factorial(k) for k in range(6)], dtype=float)
+    g, x = np.array([1.0, 2, 3, 4, 5, 6]), np.array([0.5, -1, 2, 0.3, 1, 2])
+    assert np.abs(leibniz(g) @ x - P.polymul(g / fac, x / fac)[:6] * fac).max() <= 1e-12
+    w, c0 = 0.8, 0.3
+    s, c = sin_cos_jets(np.array([c0, w, 0, 0, 0, 0]))
+    k = np.arange(6)
+    assert np.abs(s - w**k * np.sin(c0 + k * np.pi / 2)).max() <= 1e-15
+    assert np.abs(c - w**k * np.cos(c0 + k * np.pi / 2)).max() <= 1e-15
+    a, b = 0.7, 0.4  # q = c0 + a t + b t^2 at t = 0: (sin q)'' = cos q q'' - sin q q'^2
+    s, c = sin_cos_jets(np.array([c0, a, 2 * b, 0, 0, 0]))
+    assert s[2] == pytest.approx(np.cos(c0) * 2 * b - np.sin(c0) * a**2, rel=1e-14)
+    assert s[3] == pytest.approx(-np.sin(c0) * a * 2 * b * 3 - np.cos(c0) * a**3, rel=1e-14)

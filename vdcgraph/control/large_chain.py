@@ -42,6 +42,7 @@ Dropped (measured in docs/theory.md section 6b): the spin terms of each link's l
 
 from __future__ import annotations
 
+import functools
 import math
 from dataclasses import dataclass, field
 from typing import Any
@@ -73,12 +74,16 @@ def leibniz(g: NDArray[np.float64]) -> NDArray[np.float64]:
     g : ndarray, shape (J,)
         Jets of a known signal g(t).
     """
-    J = g.size
-    L = np.zeros((J, J))
-    for n in range(J):
-        for m in range(n + 1):
-            L[n, m] = math.comb(n, m) * g[n - m]
-    return L
+    binom, index, lower = _leibniz_pattern(g.size)
+    return binom * g[index] * lower
+
+
+@functools.cache
+def _leibniz_pattern(J: int) -> tuple[NDArray[np.float64], NDArray[np.intp], NDArray[np.float64]]:
+    n, m = np.indices((J, J))
+    lower = (m <= n).astype(float)
+    binom = np.array([[math.comb(i, k) if k <= i else 0 for k in range(J)] for i in range(J)], dtype=float)
+    return binom, np.where(m <= n, n - m, 0), lower
 
 
 def _mul(f: NDArray[np.float64], g: NDArray[np.float64]) -> NDArray[np.float64]:
@@ -95,16 +100,14 @@ def sin_cos_jets(q: NDArray[np.float64]) -> tuple[NDArray[np.float64], NDArray[n
         q and its time derivatives [rad, rad/s, ...].
     """
     J = q.size
-    fac = np.array([math.factorial(k) for k in range(J)], dtype=float)
-    qt = q / fac
-    s = np.zeros(J)
-    c = np.zeros(J)
-    s[0], c[0] = math.sin(q[0]), math.cos(q[0])
+    fac = [math.factorial(k) for k in range(J)]
+    qt = [float(q[k]) * k / fac[k] for k in range(J)]  # k q_k, q_k the Taylor coefficients
+    s = [math.sin(q[0])] + [0.0] * (J - 1)
+    c = [math.cos(q[0])] + [0.0] * (J - 1)
     for k in range(1, J):
-        j = np.arange(1, k + 1)
-        s[k] = (j * qt[j] * c[k - j]).sum() / k
-        c[k] = -(j * qt[j] * s[k - j]).sum() / k
-    return s * fac, c * fac
+        s[k] = sum(qt[j] * c[k - j] for j in range(1, k + 1)) / k
+        c[k] = -sum(qt[j] * s[k - j] for j in range(1, k + 1)) / k
+    return np.array(s) * fac, np.array(c) * fac
 
 
 def _shift(x: NDArray[np.float64], by: int) -> NDArray[np.float64]:
@@ -180,7 +183,7 @@ class ChainLargeVDC:
         b.add("meas_prev", 2 + n + 6 * n, ["previous tip Z(l)", "previous tip Z'(l)", "previous hub angle"]
               + [f"previous {j.name}.q" for j in self.joints]
               + [f"previous {ln.name} {q}" for ln in self.links for q in _GEOMETRY])
-        b.add("tip_int", 2, ["tip Z_r(l) integrator", "tip Z_r'(l) integrator"])
+        b.add("tip_int", 1, ["tip Z_r(l) integrator (its slope is released)"])
         n_int = 2 if self.tip.k_fI > 0.0 or self.tip.k_mI > 0.0 else 0
         b.add("tip_wrench_int", n_int, ["integral of the tip velocity error (49)",
                                         "integral of the tip angular velocity error (50)"][:n_int])
