@@ -197,7 +197,7 @@ def test_two_links_rigid_limit_equals_rigid_inverse_dynamics(robot_variant):
         peak = np.abs(closed).max()
         assert np.abs(r[name] - closed).max() <= 0.01 * peak, name  # measured 0.17 %, 0.15 %
     # The Coriolis and centripetal terms matter at this speed: without them the elbow is off by far more.
-    I, h = 0.95 * 0.75**3 / 3, 0.95 * 0.75**3 / 2
+    h = 0.95 * 0.75**3 / 2  # m L^2 / 2
     no_coriolis = t2 - h * np.sin(qd[:, 1, 0]) * qd[:, 0, 1] ** 2
     assert np.abs(r["elbow.tau"] - no_coriolis).max() > 0.05 * np.abs(t2).max()
 
