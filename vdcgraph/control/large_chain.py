@@ -472,13 +472,15 @@ def build_chain_controller(model: Any, dT: float) -> ChainLargeVDC:
     K = int(cfg.series_order)
     links: list[_Link] = []
     joints: list[_Joint] = []
-    for i in model.base_to_tip:
+    for i in model.base_to_tip:  # rule 8: beams and hinges alternate between the base and the end effector
         sub = model.subsystems[int(i)]
         p = sub.params
-        if sub.type == "flexible_link":
+        if sub.index == model.root or sub.type_info.carries_task:
+            continue
+        if sub.type_info.behaviour.beam:
             links.append(_Link(sub.name, float(p.rho), float(p.EI), float(p.length),
                                series_jet_transfer(K, float(p.rho), float(p.EI), float(p.length))))
-        elif sub.type == "revolute_joint":
+        else:
             pole, order = _damper(getattr(p, "damper", None), dT)
             joints.append(_Joint(sub.name, float(p.k_q), float(p.lambda_q), pole, order,
                                  model.task.joint_trajectory(sub.name)))
@@ -490,5 +492,5 @@ def build_chain_controller(model: Any, dT: float) -> ChainLargeVDC:
     hub_pole, hub_order = _damper(cfg.base_damper, dT)
     return ChainLargeVDC(dT=dT, K=K, cutoff=float(cfg.jet_cutoff), links=links, joints=joints,
                          k_mB=float(root.params.k_mB or 0.0), hub_pole=hub_pole, hub_order=hub_order,
-                         tip=model.of_type("end_effector")[0].params, trajectory=model.task.trajectory,
+                         tip=next(s for s in model.subsystems if s.type_info.carries_task).params, trajectory=model.task.trajectory,
                          meas_at=at, n_meas=len(sensors), input_names=tuple(signals.input_names(model)))

@@ -141,7 +141,7 @@ def build_large_motion_controller(model: Any, dT: float, *, compiled: bool = Tru
     compiled : bool
         Compile the (linear) readable step of the pivot law to one matrix (default) or return it.
     """
-    if model.of_type("revolute_joint"):
+    if sum(bool(s.type_info.behaviour.beam) for s in model.subsystems) > 1:  # a chain (rule 8)
         return build_chain_controller(model, dT)
     inner = build_graph_solver(model, dT)
     link = next(s for s in model.subsystems if s.type == "flexible_link")
