@@ -499,6 +499,8 @@ def _stability_args(p: argparse.ArgumentParser) -> None:
     p.add_argument("--plant-modes", metavar="all|K", help="override plant.flexible_modes")
     p.add_argument("--zeta", type=float, metavar="Z", help="override the plant's modal damping ratio")
     p.add_argument("--top", type=int, default=8, metavar="K", help="how many least-stable eigenvalues (default 8)")
+    p.add_argument("--plant-set", action="store_true",
+                   help="certify every member of the file's plant_set and report the worst (docs/damping.md)")
 
 
 @command(
@@ -529,9 +531,33 @@ def _stability(args: argparse.Namespace) -> int:
     model = apply_overrides(model, changes, _flags(args, plant_modes="--plant-modes", zeta="--zeta"))
     if model.controller.type == "open_loop":
         raise ConfigError(f"{model.source_path}: stability needs a feedback controller (controller.type is open_loop)")
+    if args.plant_set:
+        from vdcgraph.analysis.plant_set import plant_set_command
+
+        return plant_set_command(model, as_json=args.json)
     report = stability(model, top=max(1, args.top))
     print(json.dumps(report.to_dict(), indent=2) if args.json else report.text())
     return EXIT_OK if report.verdict == "stable" else 1
+
+
+def _tune_args(p: argparse.ArgumentParser) -> None:
+    p.add_argument("robot", help=ROBOT_HELP)
+    p.add_argument("--out", metavar="DIR", help="where to write the tuned file and the report (default runs/<robot>/tune)")
+    p.add_argument("--evals", type=int, default=300, metavar="N", help="optimizer evaluations (default 300)")
+    p.add_argument("--mode2-weight", type=float, default=1.0, metavar="W",
+                   help="weight of mode 2's worst damping in the objective (default 1; 0: mode 1 only)")
+
+
+@command("tune", help="tune the damping paths for the worst member of the plant set (docs/damping.md)",
+         description="Maximises the worst-case closed-loop damping of flexible mode 1 (and mode 2) over the\n"
+                     "file's plant_set, every member's vibration growth <= -0.05 /s, certifies every member and\n"
+                     "checks the standard move's tip error (<= +10 %). Writes the tuned robot file and a report.\n"
+                     "Exit status: 0 requirements met, 1 not met, 2 bad input.",
+         configure=_tune_args)
+def _tune(args: argparse.Namespace) -> int:
+    from vdcgraph.analysis.tune import tune_command
+
+    return tune_command(args)
 
 
 # ------------------------------------------------------------------------------------------------ audit

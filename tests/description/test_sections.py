@@ -82,7 +82,7 @@ def test_vdc_key_under_open_loop_names_the_type():
     text = VALID + "controller:\n  type: vdc\n  force: {type: constant, value: 1}\n"
     assert errors(text) == [f"{at(text, 'force')}: controller.force is not an option of controller type 'vdc' "
                             "(it belongs to 'open_loop'); options of 'vdc': propagation, series_order, "
-                            "jet_cutoff, base_force_law, base_damper, tip_lowpass"]
+                            "jet_cutoff, base_force_law, base_damper, tip_lowpass, damping"]
 
 
 def test_open_loop_signals(tmp_path):

@@ -9,6 +9,7 @@ from __future__ import annotations
 
 from typing import Any
 
+from vdcgraph.control.damping import with_damping
 from vdcgraph.control.linear import LinearController, compile_linear
 from vdcgraph.control.solver import LOG_NAMES, GraphVDC, build_graph_solver
 from vdcgraph.errors import ConfigError
@@ -39,10 +40,11 @@ def build_controller(model: Any, dT: float | None = None, *, compiled: bool = Tr
 
         return build_large_motion_controller(model, dT, compiled=compiled)  # type: ignore[return-value]
     solver = build_graph_solver(model, dT)
+    damping = getattr(model.controller, "damping", None)  # active paths in parallel (control/damping.py)
     if not compiled:
-        return solver
+        return with_damping(solver, damping)
     try:
-        return compile_linear(solver, n_meas=solver.n_meas, n_u=len(solver.input_names),
-                              n_log=len(solver.log_names))
+        return with_damping(compile_linear(solver, n_meas=solver.n_meas, n_u=len(solver.input_names),
+                                           n_log=len(solver.log_names)), damping)
     except ConfigError as exc:  # say which robot
         raise ConfigError(f"{model.source_path or model.name}: {exc.message}") from None

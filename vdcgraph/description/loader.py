@@ -42,7 +42,7 @@ __all__ = [
 
 SCHEMA_VERSION = 1
 TOP_LEVEL_KEYS = ("schema_version", "name", "description", "subsystems", "connections",
-                  "task", "controller", "plant", "sensors", "simulation", "disturbances")
+                  "task", "controller", "plant", "sensors", "simulation", "disturbances", "plant_set")
 _NAME_RE = re.compile(r"^[A-Za-z_][A-Za-z0-9_]*$")
 NAME_PATTERN = re.compile(r"^[A-Za-z0-9][A-Za-z0-9_.-]{0,63}$")
 """What a robot's ``name`` may be: it names the default output folder ``runs/<name>``, so it is one safe

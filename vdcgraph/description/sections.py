@@ -14,6 +14,7 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any, Literal, Union
 
+from vdcgraph.description.damping import DAMPING, PLANT_SET, check_damping
 from vdcgraph.description.limits import (
     MAX_DISTURBANCES,
     MAX_ELEMENTS,
@@ -438,6 +439,9 @@ class VdcControllerConfig:
         ``backward_difference`` is the paper's (38).
     tip_lowpass : Lowpass or None
         Optional low-pass on the tip signals. Default none.
+    damping : dict of str to tuple of damping paths
+        Active damping paths in parallel to the law's dampers, by channel (``f_B``, ``m_B`` or a joint
+        name): :mod:`vdcgraph.description.damping`, docs/damping.md. Default none.
     """
 
     type: Literal["vdc"] = "vdc"
@@ -450,6 +454,7 @@ class VdcControllerConfig:
     base_damper: BaseDamper = param(BASE_DAMPER, default=FilteredDamper(), doc="base damper")
     tip_lowpass: Lowpass | None = param(Spec.from_dataclass(Lowpass), default=None, nullable=True,
                                         doc="low-pass on the tip signals")
+    damping: dict = param(DAMPING, default={}, doc="active damping paths by channel (docs/damping.md)")
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -656,6 +661,7 @@ SECTION_SPECS: dict[str, Any] = {
     "sensors": Spec.from_dataclass(SensorConfig),
     "simulation": Spec.from_dataclass(SimulationConfig, check=_check_simulation),
     "disturbances": DISTURBANCES,
+    "plant_set": PLANT_SET,
 }
 """The spec of each section, by its top-level key."""
 
@@ -712,4 +718,5 @@ def check_sections(sections: dict[str, Any], nodes: dict[str, YNode | None], ctx
             continue
         ctx.error(_node_at(node, key), f"controller.{key}",
                   f"must be below the Nyquist frequency 1/(2 dt) = {fmt(nyquist)} Hz (got {fmt(value)})")
+    check_damping(ctrl, sim.dt, node, ctx)
 

@@ -91,5 +91,10 @@ def _compile(text: str, display: str, *, source_path: str, data: bytes | None, b
     # What the VDC solver cannot do is an error of the file, found here rather than when a run starts.
     for limit in vdc_limits(model):
         ctx.error(desc.locate(limit.where), limit.where, limit.message)
+    from vdcgraph.description.damping import damping_channel_errors
+    from vdcgraph.graph.signals import input_names
+
+    for where, message in damping_channel_errors(model, input_names(model)):  # controller.damping's channels
+        ctx.error(desc.locate(where), where, message)
     ctx.raise_if_errors()
     return model

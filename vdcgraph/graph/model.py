@@ -17,6 +17,7 @@ from typing import Any
 import networkx as nx
 import numpy as np
 
+from vdcgraph.description.damping import PlantSet as _empty_plant_set
 from vdcgraph.description.limits import check_limits, subsystem_table
 from vdcgraph.description.loader import RobotDescription, resolve_task
 from vdcgraph.description.schema import INVALID, Context
@@ -152,6 +153,7 @@ class Model:
     sensors: SensorConfig
     simulation: SimulationConfig
     disturbances: dict[str, Any] = field(default_factory=dict)
+    plant_set: Any = field(default_factory=_empty_plant_set)  # PlantSet (issue 17): plants to certify on
     _by_name: dict[str, int] = field(init=False, repr=False, compare=False)
 
     def __post_init__(self) -> None:

@@ -177,6 +177,9 @@ def _simulate(model: Any, duration: float | None, *, progress: Callable[[int, in
     t = t[:k_end]
     series = LiveRun(model, P, C, t, ref, meas_log, ctrl_log, names).series(0, k_end)
     summary = _summary(model, t, series, wall, diverged_at, why, T, dt, P.input_names, _tip_link_prefix(P))
+    from vdcgraph.control.damping import damping_summary
+
+    summary.update(damping_summary(C, series, dt))  # the active paths' work (docs/damping.md)
     if getattr(model.plant, "model", "small_motion") != "small_motion":
         summary.update(_pose_summary(model, series))
     summary["interrupted"] = interrupted

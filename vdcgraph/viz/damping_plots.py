@@ -1,0 +1,53 @@
+"""Pictures of ``vdcgraph tune``: the impulse responses and the closed-loop eigenvalues before / after
+(matplotlib, Agg backend; imported only by the tune report)."""
+
+from __future__ import annotations
+
+import math
+from typing import Any
+
+__all__ = ["eigenvalue_figure", "impulse_figure"]
+
+
+def impulse_figure(imp: dict[str, Any], title: str) -> Any:
+    """The tip's flexible deflection after a base impulse, untuned and tuned, with their 10x times."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    fig, ax = plt.subplots(figsize=(8, 3.6))
+    t = imp["t"]
+    for key, colour in (("untuned", "tab:gray"), ("tuned", "tab:blue")):
+        t10 = imp[f"{key}_t10"]
+        ax.plot(t, imp[key] * 1e6, color=colour, lw=0.7,
+                label=f"{key}: falls 10x in {t10:.3g} s" if math.isfinite(t10) else f"{key}: not within {t[-1]:.3g} s")
+        if math.isfinite(t10):
+            ax.axvline(t10, color=colour, ls="--", lw=0.8)
+    ax.set_xlabel("t [s]")
+    ax.set_ylabel("flexible tip deflection [um]")
+    ax.set_title(f"{title}: 1 N impulse of {imp['input']} (speed-up {imp['speedup']:.3g}x)")
+    ax.legend(loc="upper right")
+    return fig
+
+
+def eigenvalue_figure(before: Any, after: Any, title: str) -> Any:
+    """Worst-case mode damping per member of the plant set, untuned against tuned."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    n = len(after.worst_damping)
+    fig, axes = plt.subplots(1, n, figsize=(4 * n, 3.4), squeeze=False)
+    for i, ax in enumerate(axes[0]):
+        for rep, label, colour in ((before, "untuned", "tab:gray"), (after, "tuned", "tab:blue")):
+            ax.scatter([m.mode_hz[i] for m in rep.members], [m.mode_zeta[i] for m in rep.members], s=12,
+                       color=colour, label=label)
+        ax.set_yscale("log")
+        ax.set_xlabel(f"mode {i + 1} open-loop frequency of the member [Hz]")
+        ax.set_ylabel("min closed-loop damping ratio in the band")
+        ax.axhline(0.05, color="k", lw=0.6, ls=":")
+        ax.legend()
+    fig.suptitle(f"{title}: the damping metric over the plant set")
+    return fig
