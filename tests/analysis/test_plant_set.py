@@ -123,3 +123,40 @@ def test_bad_plant_set_is_located():
     with pytest.raises(ConfigError) as info:
         load_robot_text(text, "p.yaml")
     assert "a > 0" in str(info.value)
+
+
+def test_tuned_text_writes_the_numbers_over_the_file():
+    from vdcgraph.analysis.tune import tuned_text
+
+    model = load_robot(ROBOTS / "system1_damped.yaml")
+    changed = {ch: tuple(dataclasses.replace(p, gain=2.5 * p.gain, frequency=p.frequency * 1.1) for p in paths)
+               for ch, paths in model.controller.damping.items()}
+    text = tuned_text(model, changed)
+    assert text.count("\n") == model.source_text.count("\n") and "# mode 1 [N s/m" in text
+    again = load_robot_text(text, "t.yaml").controller.damping
+    for ch, paths in changed.items():
+        for p, q in zip(paths, again[ch]):
+            assert q.gain == pytest.approx(p.gain, rel=1e-5) and q.frequency == pytest.approx(p.frequency, rel=1e-5)
+            assert q.mix == p.mix and q.zeta == p.zeta
+
+
+def test_optimize_keeps_the_paths_and_does_not_get_worse():
+    from vdcgraph.analysis.tune import optimize
+
+    model = load_robot(ROBOTS / "system1_damped.yaml")
+    nominal = [{"EI_scale": 1.0, "rho_scale": 1.0, "zeta": 0.002}]
+    _, f_start, _ = optimize(model, max_evals=1, members=nominal)
+    tuned, f_tuned, n = optimize(model, max_evals=12, members=nominal)
+    assert set(tuned) == set(model.controller.damping) and n >= 12
+    assert [type(p) for p in tuned["f_B"]] == [type(p) for p in model.controller.damping["f_B"]]
+    assert f_tuned >= f_start - 1e-12
+
+
+def test_cli_tune_bad_flags(capsys):
+    assert main(["tune", str(ROBOTS / "system1_damped.yaml"), "--evals", "0"]) == 2
+    assert "--evals" in capsys.readouterr().err
+
+
+def test_cli_tune_needs_paths(tmp_path, capsys):
+    assert main(["tune", str(ROBOTS / "system1_robust.yaml"), "--evals", "5", "--out", str(tmp_path / "t")]) == 2
+    assert "controller.damping is empty" in capsys.readouterr().err

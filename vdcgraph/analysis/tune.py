@@ -337,6 +337,7 @@ def write_report(res: TuneResult, model: Any, out: Any) -> None:
     from vdcgraph.viz.damping_plots import eigenvalue_figure, impulse_figure
 
     out = Path(out)
+    out.mkdir(parents=True, exist_ok=True)
     stem = Path(model.source_path).stem if model.source_path else model.name
     write_atomic(out / f"{stem}.yaml", tuned_text(model, res.damping))
     write_atomic(out / "impulse.png", png_bytes(impulse_figure(res.impulse, model.name)))
@@ -379,6 +380,9 @@ def tune_command(args: Any) -> int:
     model = load_robot(args.robot)
     if model.controller.type != "vdc":
         raise ConfigError(f"{model.source_path}: tune needs the VDC controller (controller.type is {model.controller.type})")
+    if not model.controller.damping:
+        raise ConfigError(f"{model.source_path or model.name}: controller.damping is empty: give the paths to "
+                          "tune (their types, channels and a starting point; docs/damping.md)")
     out = Path(args.out) if args.out else Path("runs") / model.name / "tune"
     prepare_out_dir(out, "--out")
     res = tune(model, max_evals=args.evals, mode2_weight=args.mode2_weight)

@@ -45,9 +45,9 @@ def eigenvalue_figure(before: Any, after: Any, title: str) -> Any:
             ax.scatter([m.mode_hz[i] for m in rep.members], [m.mode_zeta[i] for m in rep.members], s=12,
                        color=colour, label=label)
         ax.set_yscale("log")
-        ax.set_xlabel(f"mode {i + 1} open-loop frequency of the member [Hz]")
-        ax.set_ylabel("min closed-loop damping ratio in the band")
+        ax.set_xlabel(f"mode {i + 1}: the member's open-loop frequency [Hz]")
+        ax.set_ylabel("min zeta in the band")
         ax.axhline(0.05, color="k", lw=0.6, ls=":")
         ax.legend()
-    fig.suptitle(f"{title}: the damping metric over the plant set")
+    axes[0][0].set_title(f"{title}: damping metric per member", fontsize=10)
     return fig
