@@ -570,9 +570,12 @@ def _audit_args(p: argparse.ArgumentParser) -> None:
     p.add_argument("--out", metavar="DIR", help="where to write the report (default: runs/<robot>/audit, "
                                                 "or RUN_DIR/audit)")
     p.add_argument("--no-mesh-study", action="store_true",
-                   help="do not re-run a marching robot at 2N to show how its residuals scale")
+                   help="do not re-run a robot whose cut or budget residual does not pass one step finer "
+                        "(a march at 2N, a series at K + 1) to show how its residuals scale")
+    p.add_argument("--series", action="store_true",
+                   help="also write the time series behind the checks (DIR/audit_series.npz, compressed)")
     p.add_argument("--json", action="store_true", help="print audit.json to stdout")
-    p.add_argument("--quiet", action="store_true", help="print nothing but errors")
+    p.add_argument("--quiet", action="store_true", help="print nothing but errors (and no progress bar)")
 
 
 @command(
@@ -587,9 +590,78 @@ def _audit_args(p: argparse.ArgumentParser) -> None:
     configure=_audit_args,
 )
 def _audit(args: argparse.Namespace) -> int:
-    from vdcgraph.analysis.audit import run_cli
+    """``vdcgraph audit``: 0 (pass/warn), 1 (a check fails); ConfigError for bad input."""
+    import json
+    from pathlib import Path
 
-    return run_cli(args)
+    from vdcgraph import interrupts
+    from vdcgraph.analysis.audit import audit, audit_run_dir
+    from vdcgraph.description import load_robot
+    from vdcgraph.files import prepare_out_dir
+
+    if "\0" in args.target:
+        raise ConfigError(f"{args.target!r}: a file name cannot hold a NUL byte")
+    target = Path(args.target)
+    mesh = not args.no_mesh_study
+    bar = None if args.quiet or args.json else _audit_progress()
+    # The output folder is checked (and created) before the run, so that an unusable one costs nothing.
+    flag = "--out" if args.out else "the default output folder"
+    if target.is_dir():
+        if args.duration is not None:
+            raise ConfigError("--duration applies to a robot FILE, not to a saved run (it has its own)")
+        out = prepare_out_dir(Path(args.out) if args.out else target / "audit", flag)
+        run = lambda: audit_run_dir(target, mesh_study=mesh)  # noqa: E731
+    else:
+        if args.duration is not None:
+            check_duration_flag(args.duration)
+        model = load_robot(args.target)
+        if args.duration is not None:  # the step and memory bounds, with the flag's name
+            apply_overrides(model, {"simulation": {"duration": args.duration}}, [f"--duration {args.duration:g}"])
+        out = prepare_out_dir(Path(args.out) if args.out else Path("runs") / model.name / "audit", flag)
+        run = lambda: audit(model, args.duration, mesh_study=mesh, progress=bar)  # noqa: E731
+    # As in simulate: a first SIGINT/SIGTERM stops the run at its next step and the audit covers what was
+    # computed; stopped before 5 samples, there is nothing to audit and the signal's exit status is given.
+    with interrupts.polling():
+        try:
+            report = run()
+        except ConfigError:
+            if interrupts.requested() is not None:
+                raise interrupts.Interrupted(interrupts.requested()) from None  # type: ignore[arg-type]
+            raise
+        finally:
+            if bar is not None:
+                bar.close()
+        if interrupts.requested() is not None:  # the run stopped early: keep the audit of what was computed
+            report.meta["interrupted"] = True
+        report.write(out, series=args.series)  # a signal while writing lets it finish
+    signum = interrupts.requested()
+    if signum is not None:
+        print(f"interrupted: the audit covers the samples before the signal -> {out}/", file=sys.stderr)
+        return 128 + signum
+    if args.json:
+        print(json.dumps(report.to_dict(), indent=2))
+    elif not args.quiet:
+        print(report.text())
+        print(f"-> {out}/report.html", file=sys.stderr)
+    return report.exit_code
+
+
+class _audit_progress:
+    """A one-line progress bar on stderr (a terminal only), ``progress(k, n)``."""
+
+    def __init__(self) -> None:
+        self.tty = sys.stderr.isatty()
+        self.last = -1
+
+    def __call__(self, k: int, n: int) -> None:
+        pct = int(100 * k / max(n, 1))
+        if self.tty and pct != self.last:
+            self.last = pct
+            print(f"\raudit {pct:3d} % [{'#' * (pct // 5):20s}]", end="", file=sys.stderr, flush=True)
+
+    def close(self) -> None:
+        if self.tty and self.last >= 0:
+            print("\r" + " " * 40 + "\r", end="", file=sys.stderr, flush=True)
 
 
 # ------------------------------------------------------------------------------------------------ sweep

@@ -119,15 +119,18 @@ def _cli(argv):
 
 def test_cli_file_writes_json_md_and_self_contained_html(tmp_path, capsys):
     out = tmp_path / "a"
-    code = _cli(["system2_robust", "--duration", "6", "--out", str(out), "--quiet"])
+    code = _cli(["system2_robust", "--duration", "6", "--out", str(out), "--quiet", "--series"])
     assert code == 0
     data = json.loads((out / "audit.json").read_text())
     assert data["verdict"] in ("pass", "warn") and {c["kind"] for c in data["checks"]} >= {"cut", "budget", "outer", "global"}
     html = (out / "report.html").read_text()
     assert "data:image/png;base64," in html and "<img" in html and "src='http" not in html
     assert "| budget.link |" in (out / "report.md").read_text()
-    series = np.genfromtxt(out / "audit_series.csv", delimiter=",", names=True)
-    assert {"t", "pbaseT", "nulink"} <= set(series.dtype.names) and series.size > 1000  # genfromtxt drops the dots
+    with np.load(out / "audit_series.npz") as series:
+        assert {"t", "p.base.T", "nu.link"} <= set(series.files) and series["t"].size > 1000
+    # without --series no time series is written
+    assert _cli(["system2_robust", "--duration", "6", "--out", str(tmp_path / "b"), "--quiet", "--no-mesh-study"]) == 0
+    assert not (tmp_path / "b" / "audit_series.npz").exists()
 
 
 def test_run_dir_is_rederived_and_checked(tmp_path):

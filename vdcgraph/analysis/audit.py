@@ -31,7 +31,6 @@ energy into the nu's is not positive beyond the tolerance).
 
 from __future__ import annotations
 
-import argparse
 import json
 import math
 from dataclasses import asdict, dataclass, field
@@ -40,14 +39,10 @@ from typing import Any
 
 import numpy as np
 
-from vdcgraph.analysis.audit_flows import AuditRecorder, Flows, compute_flows
+from vdcgraph.analysis.audit_graph import GraphFlows
 from vdcgraph.errors import ConfigError, Location
 
-__all__ = ["SINGLE_LINK_FLOWS", "TOLERANCES", "AuditReport", "Check", "audit", "audit_run_dir", "run_cli",
-           "uses_graph_audit"]
-
-#: The ports and terms whose flows the single-link audit reports as ``p.<name>`` (interval means [W]).
-SINGLE_LINK_FLOWS = ("base.T", "link.B", "link.T", "tip.B", "link.damping", "link.interior", "link.truncation")
+__all__ = ["TOLERANCES", "AuditReport", "Check", "audit", "audit_run_dir", "record"]
 
 #: Tolerances of the checks (relative; see each check's reason for what it is relative to).
 TOLERANCES: dict[str, dict[str, float]] = {
@@ -85,6 +80,7 @@ class Check:
     tolerance: dict[str, float]
     reason: str
     details: dict[str, Any] = field(default_factory=dict)
+    cause: str = ""  # one of CAUSES when the verdict is warn or fail
 
 
 def _verdict(value: float, tol: dict[str, float]) -> str:
@@ -133,11 +129,12 @@ class AuditReport:
             lines.append(f"  {c.verdict:4s}  {c.id:28s} {c.value:10.3g}  {c.reason}")
         return "\n".join(lines)
 
-    def write(self, out_dir: str | Path) -> Path:
-        """Write ``audit.json``, ``report.md`` and a self-contained ``report.html`` into ``out_dir``."""
+    def write(self, out_dir: str | Path, series: bool = False) -> Path:
+        """Write ``audit.json``, ``report.md`` and a self-contained ``report.html`` into ``out_dir``, and
+        with ``series`` the time series behind the checks (``audit_series.npz``, compressed columns)."""
         from vdcgraph.analysis.report import write_report
 
-        return write_report(self, Path(out_dir))
+        return write_report(self, Path(out_dir), series=series)
 
 
 def _jsonable(obj: Any) -> Any:
@@ -195,65 +192,55 @@ def _check_audit_size(model: Any, T: float) -> None:
                           "take; audit a shorter run (--duration)")
 
 
-def uses_graph_audit(model: Any, plant: Any, controller: Any) -> bool:
-    """Whether a run is audited by the graph audit (:mod:`.audit_graph`) or the single-link one.
+def record(model: Any, duration: float | None = None, *, controller: Any = None, plant: Any = None,
+           progress: Any = None) -> tuple[Any, GraphFlows]:
+    """Simulate with the streaming audit observer (:class:`~.audit_graph.GraphRecorder`): ``(result, flows)``.
 
-    One flexible link on a free base (the seed paper's robot) keeps its dedicated audit for now: the graph
-    audit compares the end effector's unfiltered (49)-(50) with the jet-filtered tip wrench the series
-    field takes and fails System II's tip cut at 12 % where the dedicated audit warns (issue 16 to settle).
-    Every other robot of the graph solver goes through the graph audit.
-    """
-    from vdcgraph.analysis.audit_graph import is_graph_controller
-
-    return not (len(plant.assembly.links) == 1 and len(model.subsystems) == 3
-                and plant.assembly.input_names == ("f_B", "m_B")) and is_graph_controller(controller)
-
-
-def record(model: Any, duration: float | None = None, *, controller: Any = None, plant: Any = None
-           ) -> tuple[Any, Flows]:
-    """Simulate with the audit's recorder and compute the flows: ``(result, flows)``."""
-    from vdcgraph.analysis.audit_graph import GraphRecorder, compute_graph_flows
+    ``progress(k, n)`` is called after every audited block."""
+    from vdcgraph.analysis.audit_graph import GraphRecorder, is_graph_controller
     from vdcgraph.simulation import simulate
 
     T = float(model.simulation.duration if duration is None else duration)
     _check_audit_size(model, T)
     P, C = _prepare(model, controller, plant)
-    graph = uses_graph_audit(model, P, C)
+    if not is_graph_controller(C):
+        raise ConfigError(f"{model.source_path or model.name}: the audit needs the graph solver's controller "
+                          f"(got {type(getattr(C, 'source', C)).__name__})")
     try:
-        rec = GraphRecorder(model, P, C, T) if graph else AuditRecorder(model, P, C, T)
+        rec = GraphRecorder(model, P, C, T, progress=progress)
     except NotImplementedError as exc:
         raise ConfigError(f"{model.source_path or model.name}: {exc}") from None
     result = simulate(model, duration=T, plant=P, controller=C, observer=rec)
     if result.t.size < 5:
         raise ConfigError(f"the run is too short to audit ({result.t.size} samples; need 5)")
-    if graph:
-        return result, compute_graph_flows(model, P, C, rec.data(result))
-    return result, compute_flows(model, P, C, rec.data(result))
+    return result, rec.finish(result)
 
 
-def _refined(model: Any) -> Any | None:
-    """The same robot with twice the march's sections (for the mesh study), or None if not a march."""
-    from vdcgraph.description import load_robot_text
-
-    if model.controller.propagation != "marching":
-        return None
-    link = model.of_type("flexible_link")[0]
-    N = int(link.params.sections)
+def _refined(model: Any) -> tuple[Any, str] | None:
+    """The same robot one step finer in the controller's spatial discretization (the mesh study): a march
+    at twice every link's sections, a series at one order more; with what changed, or None."""
+    import dataclasses
     import re
 
+    from vdcgraph.description import load_robot_text
+
+    if model.controller.propagation == "series":
+        K = int(model.controller.series_order)
+        return model.with_overrides(controller={"series_order": K + 1}), f"K = {K + 1} (was {K})"
     text = model.source_text
     pat = re.compile(r"(^\s*sections:\s*)(\d+)", re.MULTILINE)
-    if len(pat.findall(text)) != 1:
+    if not pat.findall(text):
         return None
-    fine = load_robot_text(pat.sub(lambda m: f"{m.group(1)}{2 * N}", text), model.source_path or "<mesh study>")
-    import dataclasses
-
+    fine = load_robot_text(pat.sub(lambda m: f"{m.group(1)}{2 * int(m.group(2))}", text),
+                           model.source_path or "<mesh study>")
     sections = {k: getattr(model, k) for k in ("task", "controller", "plant", "sensors", "simulation")}
-    return dataclasses.replace(fine, **sections)
+    N = [int(s_.params.sections) for s_ in model.of_type("flexible_link")]
+    return dataclasses.replace(fine, **sections), f"N = {', '.join(str(2 * n) for n in N)} (was {', '.join(map(str, N))})"
 
 
 def audit(model: Any, duration: float | None = None, *, controller: Any = None, plant: Any = None,
-          mesh_study: bool = True, result_flows: tuple[Any, Flows] | None = None) -> AuditReport:
+          mesh_study: bool = True, result_flows: tuple[Any, GraphFlows] | None = None,
+          progress: Any = None) -> AuditReport:
     """Simulate a robot and audit its power flows.
 
     Parameters
@@ -264,8 +251,11 @@ def audit(model: Any, duration: float | None = None, *, controller: Any = None, 
     controller, plant : optional
         Prebuilt (e.g. mutated) controller / plant, as for :func:`~vdcgraph.simulate`.
     mesh_study : bool
-        For a marching controller with a residual beyond the pass tolerance, re-run at twice the
-        sections and report how the residuals scale (O(dx) halves).
+        When a cut or budget residual is beyond the pass tolerance, re-run one step finer in the
+        controller's spatial discretization (a march at 2N, a series at K + 1) and report how the
+        residuals scale (a march's O(dx) halves).
+    progress : callable, optional
+        ``progress(k, n)`` after every audited block of the run.
     """
     if getattr(model, "disturbances", None):
         raise ConfigError("the audit takes the plant's motion from the commands alone and does not model external "
@@ -277,11 +267,8 @@ def audit(model: Any, duration: float | None = None, *, controller: Any = None, 
                           "audit the small-motion model of the robot (plant: {model: small_motion})",
                           Location(str(model.source_path)), "plant.model")
     result, flows = result_flows if result_flows is not None else record(model, duration, controller=controller,
-                                                                        plant=plant)
-    from vdcgraph.analysis.audit_graph import GraphFlows
-
-    graph = isinstance(flows, GraphFlows)
-    checks, series, numbers = evaluate_graph(flows) if graph else evaluate(flows)
+                                                                        plant=plant, progress=progress)
+    checks, series, numbers = evaluate_graph(flows)
     meta: dict[str, Any] = {
         "robot_name": model.name, "source": model.source_path, "robot_sha256": model.source_hash,
         "duration": float(result.t[-1]) if result.t.size else 0.0, "dt": flows.dt,
@@ -293,31 +280,30 @@ def audit(model: Any, duration: float | None = None, *, controller: Any = None, 
     if model.controller.propagation == "series":
         meta["series_order"] = int(model.controller.series_order)
     else:
-        meta["sections"] = int(model.of_type("flexible_link")[0].params.sections)
+        meta["sections"] = [int(s_.params.sections) for s_ in model.of_type("flexible_link")]
     if result.diverged:
         checks.append(Check("run.diverged", "global", "run", "fail", float(result.summary["diverged_at"]),
                             {}, f"the run diverged at t = {result.summary['diverged_at']:.4g} s "
                                 f"({result.summary.get('diverged_reason')}); the checks cover the samples before"))
-    meta["layout"] = series.pop("_layout", None) if graph else None
-    if graph:
-        meta["tolerances_joint_law"] = TOLERANCES["joint_law"]
-    if mesh_study and not graph and controller is None and plant is None and any(
+    meta["layout"] = series.pop("_layout", None)
+    meta["tolerances_joint_law"] = TOLERANCES["joint_law"]
+    if mesh_study and controller is None and plant is None and any(
             c.verdict != "pass" and c.kind in ("cut", "budget") for c in checks):
         _mesh_study(model, duration, checks, meta)
     return AuditReport(robot=model.name, meta=meta, checks=checks, series=series)
 
 
 def _mesh_study(model: Any, duration: float | None, checks: list[Check], meta: dict[str, Any]) -> None:
-    fine = _refined(model)
-    if fine is None:
+    refined = _refined(model)
+    if refined is None:
         return
+    fine, what = refined
     try:
         _, flows2 = record(fine, duration)
     except (ConfigError, NotImplementedError, ValueError):
         return
-    checks2, _, _ = evaluate(flows2)
+    checks2, _, _ = evaluate_graph(flows2)
     by_id = {c.id: c for c in checks2}
-    N = meta.get("sections")
     study = {}
     for c in checks:
         c2 = by_id.get(c.id)
@@ -329,8 +315,7 @@ def _mesh_study(model: Any, duration: float | None, checks: list[Check], meta: d
         w1 = max(c.details.get("wrench_rel_f", 0.0), c.details.get("wrench_rel_m", 0.0))
         w2 = max(c2.details.get("wrench_rel_f", 0.0), c2.details.get("wrench_rel_m", 0.0))
         ratio = a2 / a1
-        entry = {"N": N, "N2": 2 * N if N else None, "abs_J": a1, "abs_J2": a2, "ratio": ratio,
-                 "value": c.value, "value2": c2.value}
+        entry = {"refined": what, "abs_J": a1, "abs_J2": a2, "ratio": ratio, "value": c.value, "value2": c2.value}
         if c.kind == "cut":
             entry |= {"wrench_rel": w1, "wrench_rel2": w2, "wrench_ratio": w2 / max(w1, 1e-300)}
             ratio = max(ratio, entry["wrench_ratio"]) if w1 > TOLERANCES["cut_wrench"]["pass"] else ratio
@@ -339,10 +324,11 @@ def _mesh_study(model: Any, duration: float | None, checks: list[Check], meta: d
         if ratio < 0.75 and c.verdict == "fail" and (c.kind == "budget" or w1 <= TOLERANCES["cut_wrench"]["warn"]):
             c.verdict = "warn"  # consistent in the limit: a resolution residual, not a broken law
         if ratio < 0.75:
-            c.reason += (f" Mesh-dependent: at N = {2 * N} the mismatch is {ratio:.2f} x this one "
-                         f"(energy {a2:.3g} J vs {a1:.3g} J), the march's O(dx) error; refine the march to shrink it.")
+            c.cause = "spatial discretization"
+            c.reason += (f" Mesh-dependent: at {what} the mismatch is {ratio:.2f} x this one "
+                         f"(energy {a2:.3g} J vs {a1:.3g} J); refine the controller's discretization to shrink it.")
         else:
-            c.reason += f" Not mesh-dependent: at N = {2 * N} the mismatch is {ratio:.2f} x this one."
+            c.reason += f" Not mesh-dependent: at {what} the mismatch is {ratio:.2f} x this one."
     meta["mesh_study"] = study
 
 
@@ -351,143 +337,6 @@ def _mesh_study(model: Any, duration: float | None, checks: list[Check], meta: d
 
 def _cum(W: np.ndarray) -> np.ndarray:
     return np.concatenate([[0.0], np.cumsum(W)])
-
-
-def evaluate(f: Flows) -> tuple[list[Check], dict[str, np.ndarray], dict[str, float]]:
-    """The checks of a single-link run (base -> link -> tip) from its flows."""
-    W = f.W
-    t = f.t
-    checks: list[Check] = []
-    nu = f.nu
-    # -s: dissipation of the link as the VDC argument has it (k_v = 0 here: only the plant's own damping
-    # acting on the error, which is not sign-definite).
-    neg_s = W["link.damping"]
-    rhs = W["link.B"] - W["link.T"] + neg_s
-    scale = float(np.sum(np.abs(W["link.B"]) + np.abs(W["link.T"]) + np.abs(neg_s))) + float(nu.max() - nu.min())
-    scale = scale if scale > 0 else 1.0
-    res = (nu - nu[0]) - _cum(rhs)
-    res_int = _cum(W["link.interior"])
-    res_tr = _cum(W["link.truncation"])
-    rest = res - res_int - res_tr
-    numbers = {"power_scale_J": scale, "nu_max_J": float(nu.max()), "nu_end_J": float(nu[-1])}
-
-    # ---- cuts
-    P = f.ports
-    wrench_scale = np.abs(P["base.T"]["F"]).max(axis=0)
-    physical = float(np.abs(f.W["plant.actuator_work"]).sum()) or 1.0
-    numbers["physical_power_scale_J"] = physical
-    for cut, up, down in (("base.T->link.B", "base.T", "link.B"), ("link.T->tip.B", "link.T", "tip.B")):
-        Fu, Fd = P[up]["Fr"], P[down]["Fr"]
-        # relative to the robot's wrench scale: the largest actual base command, per component
-        mag = np.maximum(wrench_scale, 1e-300)
-        errs = [float(np.abs(Fu[:, i] - Fd[:, i]).max() / mag[i]) for i in range(2)]
-        wr = max(errs)
-        dW = np.abs(_cum(W[up]) - _cum(W[down]))
-        pw = float(dW.max() / scale)
-        v = _worst([_verdict(wr, TOLERANCES["cut_wrench"]), _verdict(pw, TOLERANCES["cut_power"])])
-        comp = ("f", "m")[int(np.argmax(errs))]
-        reason = (f"required wrench seen by the two sides differs by {100 * wr:.3g} % (worst: {comp}); "
-                  f"their virtual power flows by {100 * pw:.3g} % of the power scale.")
-        if v != "pass":
-            if wr > 0.5:
-                reason += (f" The {up} side's required {comp} is not the field's: a wrong required wrench "
-                           f"in the controller (sign or gain) at this port.")
-            elif f.info["propagation"] == "marching":
-                reason += " The march's required wrench and the field it marches differ at O(dx)."
-        checks.append(Check(f"cut.{cut}", "cut", cut, v, max(wr, pw), {**TOLERANCES["cut_wrench"]},
-                            reason, {"wrench_rel_f": errs[0], "wrench_rel_m": errs[1], "power_rel": pw,
-                                     "abs_J": float(dW.max()), "rel_physical": float(dW.max()) / physical,
-                                     "int_p_up_J": float(W[up].sum()), "int_p_down_J": float(W[down].sum())}))
-
-    # ---- budget of the link
-    b = float(np.abs(res).max() / scale)
-    parts = {"interior": float(np.abs(res_int).max() / scale), "truncation": float(np.abs(res_tr).max() / scale),
-             "time_discretization": float(np.abs(rest).max() / scale)}
-    v = _verdict(b, TOLERANCES["budget"])
-    reason = f"nu(t) - nu(0) matches the integral of -s + p_B - p_T to {100 * b:.3g} % of the power scale."
-    if v != "pass":
-        cause = max(parts, key=parts.__getitem__)
-        explain = {
-            "interior": "the controller's field is not a beam solution on the plant's mesh (interior residual "
-                        f"force up to {f.info['max_interior_force']:.3g} N): its required wrenches are not its "
-                        "field's, O(dx) for the march",
-            "truncation": f"the plant keeps {f.info['n_modes_plant']} of {f.info['n_modes_mesh']} modes and cannot "
-                          f"take the controller's shape: up to {f.nu_truncated.max():.3g} J of nu sits in dropped "
-                          "modes and the command's work on them never reaches the plant",
-            "time_discretization": "sampling: products of the sampled required values with the held command",
-        }[cause]
-        reason += (f" Cause: {cause} ({100 * parts[cause]:.3g} %): {explain}.")
-    checks.append(Check("budget.link", "budget", "link", v, b, TOLERANCES["budget"], reason,
-                        {"explained_" + k: val for k, val in parts.items()}
-                        | {"abs_J": float(np.abs(res).max()), "rel_physical": float(np.abs(res).max()) / physical,
-                           "int_p_B_J": float(W["link.B"].sum()), "int_p_T_J": float(W["link.T"].sum()),
-                           "int_minus_s_J": float(neg_s.sum())}))
-    checks.append(Check("budget.base", "budget", "base", "pass", 0.0, TOLERANCES["budget"],
-                        "massless: nu = 0, its port flows are its dissipation (see outer)."))
-    ee_check, nu_ee, W["tip.B.held"], res_ee, _ = _end_effector_budget(
-        "tip", f.info["end_effector"], f.info["tip_integrals"], f.info["tip_velocity_error"],
-        f.ports["tip.B"]["Fr"], f.dt)
-    checks.append(ee_check)
-
-    # ---- outer ports
-    for port, _sub, what in (("base.T", "base", "base actuator (51)-(52)"), ("tip.B", "tip", "end effector (49)-(50)")):
-        # contribution to d(sum nu)/dt: +p at the base port of the link, -p at its tip port
-        # (the end effector keeps the integral terms' energy in its own nu: what it does not store, it dissipates)
-        c = W[port] if port == "base.T" else -W[port] + np.diff(nu_ee)
-        gross = float(np.abs(c).sum())
-        net = float(c.sum())
-        cum = _cum(c)
-        if gross <= 1e-300:
-            checks.append(Check(f"outer.{port}", "outer", port, "pass", 0.0, TOLERANCES["outer"],
-                                f"no virtual power at the {what} (required wrench equals the actual one)."))
-            continue
-        ratio = net / gross
-        rise = float((cum - np.minimum.accumulate(cum)).max() / gross)
-        details: dict[str, Any] = {"net_J": net, "gross_J": gross, "max_transient_injection_rel": rise}
-        reason = (f"net energy into the nu's {net:.3g} J = {100 * ratio:.3g} % of the gross flow {gross:.3g} J "
-                  f"(largest transient injection {100 * rise:.3g} %).")
-        v = _verdict(ratio, TOLERANCES["outer"])
-        held = W.get(port + ".held")
-        if held is not None:
-            # The law itself, as the controller sees it (sampled values held), against the sampling effect.
-            g_law = float(np.abs(held).sum()) or 1e-300
-            r_law = float(held.sum()) / g_law
-            zoh = net - float(held.sum())
-            details |= {"law_net_J": float(held.sum()), "law_gross_J": g_law, "law_ratio": r_law, "zoh_J": zoh}
-            v_law = _verdict(r_law, TOLERANCES["outer"])
-            reason += (f" The law on its sampled values: {100 * r_law:.3g} % of its gross flow; the held "
-                       f"command's staircase against the moving required wrench adds {zoh:.3g} J (ZOH).")
-            if v_law == "fail":
-                v = "fail"
-                reason += f" The {what} law injects energy: its damper acts with the wrong sign or lags too much."
-            elif v != "pass":
-                v = "warn"
-                reason += (" The sampled port is not passive (docs/theory.md section 3, 3b: a sampled damper cannot be); the "
-                           f"plant's damping removes {-float(W['link.damping'].sum()):.3g} J from nu meanwhile.")
-        elif v == "fail":
-            reason += f" The {what} injects energy: its required wrench law has the wrong sign."
-        checks.append(Check(f"outer.{port}", "outer", port, v, ratio, TOLERANCES["outer"], reason, details))
-
-    # ---- global
-    allowance = np.abs(res) + np.abs(res_ee)
-    nu = nu + nu_ee
-    excess = (nu - nu[0]) - allowance
-    rise = float(max(0.0, excess.max()) / scale)
-    v = _verdict(rise, TOLERANCES["global"])
-    outer_in = _cum(W["base.T"] - W["tip.B"] + np.diff(nu_ee))
-    reason = (f"sum nu rises at most {100 * rise:.3g} % of the power scale above nu(0) beyond the budget residual.")
-    if v != "pass":
-        reason += (f" The outer ports put in {outer_in.max():.3g} J at most: the rise comes from them, "
-                   "not from an interior cut.")
-    checks.append(Check("global.nu", "global", "robot", v, rise, TOLERANCES["global"], reason,
-                        {"nu_start_J": float(nu[0]), "nu_max_J": float(nu.max()), "nu_end_J": float(nu[-1])}))
-
-    series = {"t": t, "nu.link": nu - nu_ee, "nu.tip": nu_ee, "nu.link.truncated": f.nu_truncated, "budget.link.residual": res,
-              "budget.link.rhs": _cum(rhs), "budget.link.interior": res_int, "budget.link.truncation": res_tr}
-    for k in SINGLE_LINK_FLOWS:
-        series[f"p.{k}"] = np.concatenate([W[k], [np.nan]]) / f.dt
-        series[f"W.{k}"] = _cum(W[k])
-    return checks, series, numbers
 
 
 def _end_effector_budget(name: str, params: Any, integrals: np.ndarray, e: np.ndarray, Fr: np.ndarray,
@@ -609,8 +458,6 @@ def evaluate_graph(f: Any) -> tuple[list[Check], dict[str, np.ndarray], dict[str
             "time_discretization": float(np.abs(rest).max() / scale)}
         b = float(np.abs(res).max() / scale)
         v = _verdict(b, TOLERANCES["budget"])
-        direct = W[f"{name}.damping_direct"]
-        quad = float(np.abs(_cum(neg_s - direct)).max())
         what = "1/2 ed^T Ml ed + 1/2 e^T Kl e on the plant's Hermite space" if sub["kind"] == "link" else \
             "1/2 e^T M_B e, e = V_rB - V_B"
         reason = (f"nu ({what}) matches the integral of -s + p_B - sum p_T to {100 * b:.3g} % of the power scale "
@@ -624,15 +471,14 @@ def evaluate_graph(f: Any) -> tuple[list[Check], dict[str, np.ndarray], dict[str
                    "truncation": " What remains is the truncation: the plant cannot take the controller's shape",
                    "time_discretization": " What remains is round-off and the interval interpolation of the "
                                           "required values"}[cause] + f" ({100 * rel[cause]:.3g} %)."
-        reason += (f" -s (the plant's modal damping acting on the error, the link's mass share) is the remainder of "
-                   f"the exact energy balance; integrated directly it differs by {quad:.3g} J (the quadrature of "
-                   "plant x plant products on the kHz modes).")
+        reason += (" -s (the plant's modal damping acting on the error, the subsystem's mass share) is the remainder "
+                   "of the exact energy balance.")
         checks.append(Check(f"budget.{name}", "budget", name, v, b, TOLERANCES["budget"], reason,
                             {"explained_" + k: val for k, val in rel.items()}
                             | {"abs_J": float(np.abs(res).max()), "nu_max_J": float(nu.max()),
                                "rel_physical": float(np.abs(res).max()) / physical, "power_scale_J": scale,
                                "int_p_B_J": float(WB.sum()), "int_p_T_J": float(WT.sum()),
-                               "int_minus_s_J": float(neg_s.sum()), "damping_quadrature_J": quad}))
+                               "int_minus_s_J": float(neg_s.sum())}))
         series[f"nu.{name}"] = nu
         series[f"budget.{name}.residual"] = res
         series[f"budget.{name}.rhs"] = _cum(rhs)
@@ -768,7 +614,9 @@ def evaluate_graph(f: Any) -> tuple[list[Check], dict[str, np.ndarray], dict[str
         c = o["sign"] * W[o["port"]] + o.get("stored", 0.0)
         held = W.get(o["held"]) if o.get("held") else None
         checks.append(_outer_check(f"outer.{o['port']}", o["port"], o["what"], c, held, TOLERANCES["outer"], damping_J,
-                                   filtered=bool(o.get("filtered")), law_error=o.get("law_error")))
+                                   filtered=bool(o.get("filtered")),
+                                   law_error=(o["max_law_error"] / max(o["max_law_magnitude"], 1e-300)
+                                              if "max_law_error" in o else None)))
         series[f"p.{o['port']}"] = p[o["port"]]
         series[f"W.{o['port']}"] = _cum(W[o["port"]])
 
@@ -935,60 +783,3 @@ def _compare_csv(path: Path, header: list[str], data: np.ndarray, result: Any) -
             raise ConfigError(f"{path}: column {name!r} differs from the re-run at t = {result.t[i]:.6g} s "
                               f"({data[i, j]:.12g} vs {ref[i]:.12g}): the run was made with other options "
                               "(e.g. --plant-modes) or another version, and cannot be re-derived")
-
-
-# ----------------------------------------------------------------------------------------- CLI
-
-
-def run_cli(args: argparse.Namespace) -> int:
-    """Run ``vdcgraph audit``; returns 0 (pass/warn), 1 (a check fails); ConfigError for bad input."""
-    import sys
-
-    from vdcgraph.cli import apply_overrides, check_duration_flag
-    from vdcgraph.files import prepare_out_dir
-
-    if "\0" in args.target:
-        raise ConfigError(f"{args.target!r}: a file name cannot hold a NUL byte")
-    target = Path(args.target)
-    mesh = not getattr(args, "no_mesh_study", False)
-    # The output folder is checked (and created) before the run, so that an unusable one costs nothing.
-    from vdcgraph import interrupts
-
-    flag = "--out" if args.out else "the default output folder"
-    if target.is_dir():
-        if args.duration is not None:
-            raise ConfigError("--duration applies to a robot FILE, not to a saved run (it has its own)")
-        out = prepare_out_dir(Path(args.out) if args.out else target / "audit", flag)
-        run = lambda: audit_run_dir(target, mesh_study=mesh)  # noqa: E731
-    else:
-        from vdcgraph.description import load_robot
-
-        if args.duration is not None:
-            check_duration_flag(args.duration)
-        model = load_robot(args.target)
-        if args.duration is not None:  # the step and memory bounds, with the flag's name
-            apply_overrides(model, {"simulation": {"duration": args.duration}}, [f"--duration {args.duration:g}"])
-        out = prepare_out_dir(Path(args.out) if args.out else Path("runs") / model.name / "audit", flag)
-        run = lambda: audit(model, args.duration, mesh_study=mesh)  # noqa: E731
-    # As in simulate: a first SIGINT/SIGTERM stops the run at its next step and the audit covers what was
-    # computed; stopped before 5 samples, there is nothing to audit and the signal's exit status is given.
-    with interrupts.polling():
-        try:
-            report = run()
-        except ConfigError:
-            if interrupts.requested() is not None:
-                raise interrupts.Interrupted(interrupts.requested()) from None  # type: ignore[arg-type]
-            raise
-        if interrupts.requested() is not None:  # the run stopped early: keep the audit of what was computed
-            report.meta["interrupted"] = True
-        report.write(out)  # a signal while writing lets it finish
-    signum = interrupts.requested()
-    if signum is not None:
-        print(f"interrupted: the audit covers the samples before the signal -> {out}/", file=sys.stderr)
-        return 128 + signum
-    if getattr(args, "json", False):
-        print(json.dumps(report.to_dict(), indent=2))
-    elif not getattr(args, "quiet", False):
-        print(report.text())
-        print(f"-> {out}/report.html", file=sys.stderr)
-    return report.exit_code

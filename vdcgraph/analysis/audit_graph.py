@@ -42,7 +42,7 @@ import numpy as np
 import scipy.linalg
 from numpy.typing import NDArray
 
-__all__ = ["GraphFlows", "GraphRecorder", "compute_graph_flows", "is_graph_controller", "solver_rows"]
+__all__ = ["FlowStore", "GraphFlows", "GraphRecorder", "RowMap", "compute_graph_flows", "is_graph_controller"]
 
 Array = NDArray[np.float64]
 
@@ -51,16 +51,49 @@ def _source(controller: Any) -> Any:
     return getattr(controller, "source", controller)
 
 
-def _lowpass_cascade(e: Array, pole: float | None, order: int) -> Array:
-    """Replay a damper's cascade of identical first-order low-passes (x+ = a x + (1 - a) u, from rest)
-    over a whole signal, as the controller applied it sample by sample."""
-    if pole is None:
-        return e
-    import scipy.signal  # here: importing it costs a second, and a live viewer needs only the flows
+class _Replay:
+    """The laws' filtered velocity errors, recomputed from the measurements in step order.
 
-    for _ in range(order):
-        e = scipy.signal.lfilter([1.0 - pole], [1.0, -pole], e)
-    return e
+    ``e_k = lowpass^order(v_r,k - o (m_k - m_k-1) / dT)`` (the measured velocity of step 0 is taken as
+    0, as the controller's first step does; x+ = a x + (1 - a) u per stage, from rest). The filter states
+    and the last measurement carry over from one block of a run to the next (``k0``: the block's first
+    step); a block may repeat the last steps of the one before (their values are given again).
+    """
+
+    def __init__(self) -> None:
+        self.state: dict[str, dict[str, Any]] = {}
+
+    def __call__(self, key: str, k0: int, h: float, vr: Array, meas: Array, o: float, pole: float | None,
+                 order: int) -> Array:
+        n = vr.size
+        st = self.state.setdefault(key, {"done": k0, "prev": None, "zi": None, "out": np.zeros(0), "out0": k0})
+        new = st["done"] - k0  # index in this block of the first step not replayed yet
+        if new < 0 or k0 < st["out0"]:
+            raise ValueError(f"the blocks of a run must come in order (block at {k0}, replayed up to {st['done']})")
+        if new < n:
+            m = meas[new:]
+            prev = meas[new - 1] if new > 0 else st["prev"]
+            vd = np.empty(m.size)
+            vd[1:] = np.diff(m) / h
+            vd[0] = 0.0 if prev is None else (m[0] - prev) / h
+            e = vr[new:] - o * vd
+            if pole is not None:
+                import scipy.signal  # here: importing it costs a second, and a live viewer needs only the flows
+
+                zi = st["zi"] if st["zi"] is not None else np.zeros((order, 1))
+                zf = np.zeros_like(zi)
+                for i in range(order):
+                    e, zf[i] = scipy.signal.lfilter([1.0 - pole], [1.0, -pole], e, zi=zi[i])
+                st["zi"] = zf
+            st["out"] = np.concatenate([st["out"], e])
+            st["prev"] = m[-1]
+            st["done"] = k0 + n
+        out = st["out"][k0 - st["out0"]: k0 - st["out0"] + n]
+        keep = 16  # the next block starts a few steps back at most
+        if st["out"].size > keep:
+            st["out0"] += st["out"].size - keep
+            st["out"] = st["out"][-keep:]
+        return out
 
 
 def is_graph_controller(controller: Any) -> bool:
@@ -86,6 +119,7 @@ class GraphData:
     qr: Array  # (n, n_joints, J)
     log: dict[str, Array] = field(default_factory=dict)
     fields: dict[str, Array] = field(default_factory=dict)  # marching: link -> (n, n_dof) z_r on the plant's nodes
+    k0: int = 0  # the run's step of sample 0 (a block of a longer run)
 
 
 def _march_projector(ln: Any, mesh: Any) -> Array:
@@ -102,85 +136,233 @@ def _march_projector(ln: Any, mesh: Any) -> Array:
     return P
 
 
-class GraphRecorder:
-    """``simulate`` observer keeping the plant state, the command and the solver's required rows.
+class RowMap:
+    """The solver's required rows of a step as one linear map, probed once (the compiled controller is
+    itself one matrix: :func:`vdcgraph.control.linear.compile_linear`).
 
-    Series: the rows are re-derived from the state after each step (jets: exact derivatives). Marching: the
-    readable step is re-run from the state before it (its rows depend on the stored fields), and every
-    link's stored field is kept, projected onto the plant's nodes; derivatives are taken in time later.
+    Series: rows after step k from ``(s_k, ref_k)`` (:meth:`GraphVDC.required_rows`). Marching: from
+    ``(s_k-1, y_k, ref_k)``, the state before the step and its inputs (:meth:`GraphVDC.required_rows_of_step`).
+    The rows are every node's base-port rows (``(n_nodes, 4, J)``, NaN where a node has none), every
+    link's local tip jets and every joint's q_r jets. A solver that is not linear (checked on a random
+    probe) is called step by step instead.
     """
 
-    def __init__(self, model: Any, plant: Any, controller: Any, duration: float) -> None:
+    def __init__(self, src: Any, n_meas: int) -> None:
+        self.src = src
+        self.march = src.method == "marching"
+        self.ns, self.ny, self.nr = src.n_state, (n_meas if self.march else 0), src.n_ref
+        self.J = src.J
+        z0 = np.zeros(self.ns + self.ny + self.nr)
+        reps, tips, _ = self._call_raw(z0)
+        self.with_rows = [i for i, r in enumerate(reps) if r is not None]
+        self.tip_links = list(tips)
+        c0 = self._call(z0)
+        n_in = z0.size
+        M = np.zeros((c0.size, n_in))
+        with np.errstate(all="ignore"):
+            for i in range(n_in):
+                z0[i] = 1.0
+                M[:, i] = self._call(z0) - c0
+                z0[i] = 0.0
+            rng = np.random.default_rng(0)
+            z = rng.standard_normal(n_in)
+            lin = c0 + M @ z
+            ok = np.all(np.isfinite(lin)) and np.allclose(self._call(z), lin, rtol=1e-9,
+                                                          atol=1e-9 * max(1.0, float(np.abs(lin).max())))
+        self.M, self.c0 = (M, c0) if ok else (None, None)
+
+    def _call_raw(self, z: Array) -> tuple[list[Any], dict[str, Array], list[Array]]:
+        s, y, ref = z[: self.ns], z[self.ns: self.ns + self.ny], z[self.ns + self.ny:]
+        if self.march:
+            _, reps, tips, qr, _ = self.src.required_rows_of_step(s, y, ref)
+        else:
+            _, reps, tips, qr = self.src.required_rows(s.copy(), ref)
+        return reps, tips, qr
+
+    def _call(self, z: Array) -> Array:
+        reps, tips, qr = self._call_raw(z)
+        parts = [np.asarray(reps[i], dtype=float).ravel() for i in self.with_rows]
+        parts += [np.asarray(tips[k], dtype=float).ravel() for k in self.tip_links]
+        parts += [np.asarray(q, dtype=float).ravel() for q in qr]
+        return np.concatenate(parts) if parts else np.zeros(0)
+
+    def rows(self, Z: Array) -> tuple[Array, dict[str, Array], Array]:
+        """``Z`` (n, inputs) -> (reps, tips, qr) of the n steps."""
+        n, J = Z.shape[0], self.J
+        out = Z @ self.M.T + self.c0 if self.M is not None else np.array([self._call(z) for z in Z])
+        reps = np.full((n, len(self.src.nodes), 4, J), np.nan)
+        i = 0
+        for k in self.with_rows:
+            reps[:, k] = out[:, i: i + 4 * J].reshape(n, 4, J)
+            i += 4 * J
+        tips = {}
+        for name in self.tip_links:
+            tips[name] = out[:, i: i + 4 * J].reshape(n, 4, J)
+            i += 4 * J
+        nj = len(self.src.joints)
+        qr = out[:, i: i + nj * J].reshape(n, nj, J)
+        return reps, tips, qr
+
+
+class GraphRecorder:
+    """``simulate`` observer auditing the run as it goes, block by block, in memory that does not grow with
+    the run's raw data: per step it copies the plant state, the command and the controller state into a
+    block buffer; every ``block`` steps the solver's rows of the block come from one product with the probed
+    :class:`RowMap`, and :func:`compute_graph_flows` turns the block into flows that are appended to the
+    run's (a few numbers per port and step). ``finish`` audits the last block and returns the run's flows.
+
+    Blocks overlap by the sample the centred time differences need on either side: the flows are those of
+    one whole-run computation, block boundaries or not.
+    """
+
+    def __init__(self, model: Any, plant: Any, controller: Any, duration: float, block: int = 1000,
+                 progress: Any = None) -> None:
         self.src = _source(controller)
-        self.controller = controller
-        self.plant = plant
+        self.model, self.controller, self.plant = model, controller, plant
         self.march = self.src.method == "marching"
-        dt = float(model.simulation.dt)
-        n = int(np.floor(duration / dt + 1e-9)) + 1
-        self._ref = controller.reference(np.arange(n) * dt)
-        J = self.src.J
-        self._x = np.zeros((n, plant.n_state))
-        self._u = np.zeros((n, len(plant.input_names)))
-        self._reps = np.full((n, len(self.src.nodes), 4, J), np.nan)
-        self._tips = {ln.name: np.zeros((n, 4, J)) for ln in self.src.links}
-        self._qr = np.zeros((n, len(self.src.joints), J))
-        self._fields: dict[str, Array] = {}
+        self.dt = float(model.simulation.dt)
+        self.n_total = int(np.floor(duration / self.dt + 1e-9)) + 1
+        self.map = RowMap(self.src, len(plant.sensor_names))
+        self.m = 1  # samples a block needs beyond its ends (centred differences)
+        self.block = int(block)
+        cap = self.block + 2 * self.m + 16
+        self._X = np.zeros((cap, plant.n_state))
+        self._U = np.zeros((cap, len(plant.input_names)))
+        self._S = np.zeros((cap, self.src.n_state))
+        self._SB = np.zeros((cap, self.src.n_state)) if self.march else None
+        self._Y = np.zeros((cap, len(plant.sensor_names))) if self.march else None
+        self._b0 = 0  # the run's step of buffer row 0
+        self._len = 0
+        self._a = 1  # first sample of the next block's flows
+        self._s_prev: Array | None = None
         self._proj: dict[str, tuple[slice, Array]] = {}
         if self.march:
             mesh_of = {m.subsystem: m for m in plant.assembly.links}
             for ln in self.src.links:
-                mesh = mesh_of[model.index(ln.name)]
-                self._proj[ln.name] = (self.src.blocks[f"{ln.name}.Y1"], _march_projector(ln, mesh))
-                self._fields[ln.name] = np.zeros((n, 2 * (mesh.n_elements + 1)))
-        self._s_prev: Array | None = None
-        self._n = 0
-        self.dt = dt
+                self._proj[ln.name] = (self.src.blocks[f"{ln.name}.Y1"],
+                                       _march_projector(ln, mesh_of[model.index(ln.name)]))
+        self.ctx: dict[str, Any] = {}
+        self.store = FlowStore()
+        self._run: Any = None
+        self.progress = progress
+
+    def bind(self, run: Any) -> None:
+        """Called by ``simulate`` before the loop with its :class:`~vdcgraph.simulation.runner.LiveRun`."""
+        self._run = run
 
     def __call__(self, k: int, x: Array, s: Array, y: Array, u: Array) -> None:
-        self._x[k] = x
-        self._u[k] = u
+        i = k - self._b0
+        self._X[i] = x
+        self._U[i] = u
+        self._S[i] = s
         if self.march:
-            before = self._s_prev if self._s_prev is not None else self.controller.initial_state(self.plant.measure(x))
-            _, reps, tips, qr, _ = self.src.required_rows_of_step(before, y, self._ref[k])
+            if self._s_prev is None:
+                self._s_prev = self.controller.initial_state(self.plant.measure(x))
+            self._SB[i] = self._s_prev
+            self._Y[i] = y
             self._s_prev = s.copy()
-            for name, (blk, P) in self._proj.items():
-                self._fields[name][k] = P @ s[blk]
-        else:
-            _, reps, tips, qr = solver_rows(self.src, s, self._ref[k])
-        for i, r in enumerate(reps):
-            if r is not None:
-                self._reps[k, i] = r
-        for name, loc in tips.items():
-            self._tips[name][k] = loc
-        for i, q in enumerate(qr):
-            self._qr[k, i] = q
-        self._n = k + 1
+        self._len = i + 1
+        if self._len - self.m - self._a + self._b0 >= self.block + 8:
+            self._flush(self._a + self.block)
 
-    def data(self, result: Any) -> GraphData:
-        n = min(self._n, result.t.size)
-        return GraphData(dt=self.dt, t=result.t[:n].copy(), x=self._x[:n], u=self._u[:n], reps=self._reps[:n],
-                         tips={k: v[:n] for k, v in self._tips.items()}, qr=self._qr[:n],
-                         log={k: np.asarray(v[:n]) for k, v in result.series.items()},
-                         fields={k: v[:n] for k, v in self._fields.items()})
+    def _flush(self, e: int) -> None:
+        """Audit the samples ``a .. e`` (flows of the intervals between them) and shift the buffer."""
+        a, m, b0 = self._a, self.m, self._b0
+        d0, d1 = a - m, e + m
+        r = slice(d0 - b0, d1 - b0 + 1)
+        t = np.arange(d0, d1 + 1) * self.dt
+        ref = self._run.ref[d0: d1 + 1]
+        if self.march:
+            Z = np.hstack([self._SB[r], self._Y[r], ref])
+        else:
+            Z = np.hstack([self._S[r], ref])
+        reps, tips, qr = self.map.rows(Z)
+        tips = {ln.name: tips.get(ln.name, np.zeros((Z.shape[0], 4, self.src.J))) for ln in self.src.links}
+        fields = {name: self._S[r, blk] @ P.T for name, (blk, P) in self._proj.items()}
+        data = GraphData(dt=self.dt, t=t, x=self._X[r], u=self._U[r], reps=reps, tips=tips, qr=qr,
+                         log=self._run.series(d0, d1 + 1), fields=fields, k0=d0)
+        f = compute_graph_flows(self.model, self.plant, self.controller, data, self.ctx)
+        self.store.add(f)
+        self._a = e
+        keep = self._a - m - b0  # rows before the next block's first sample are no longer needed
+        if keep > 0:
+            for A in (self._X, self._U, self._S, self._SB, self._Y):
+                if A is not None:
+                    A[: self._len - keep] = A[keep: self._len]
+            self._b0 += keep
+            self._len -= keep
+        if self.progress is not None:
+            self.progress(e, self.n_total)
+
+    def finish(self, result: Any) -> GraphFlows:
+        """Audit what is left of the run (its last sample closes it) and return the whole run's flows."""
+        last = min(self._b0 + self._len - 1, result.t.size - 1)  # the last step observed
+        if last - 1 > self._a or self.store.empty:
+            self._flush(last - 1)
+        return self.store.flows()
+
+
+class FlowStore:
+    """The flows of a run, block after block: per-sample arrays (``p``, ``nu``, port values) drop the
+    block's first sample (the last one of the block before), per-interval ones (``W``) are appended as
+    they are; ``max_*`` numbers are combined by their maximum, every other number is the first block's."""
+
+    def __init__(self) -> None:
+        self._parts: list[GraphFlows] = []
+
+    @property
+    def empty(self) -> bool:
+        return not self._parts
+
+    def add(self, f: GraphFlows) -> None:
+        self._parts.append(f)
+
+    def flows(self) -> GraphFlows:
+        parts = self._parts
+        if len(parts) == 1:
+            return parts[0]
+        n_s = [p.t.size for p in parts]
+
+        def merge(vals: list[Any], key: str = "") -> Any:
+            v0 = vals[0]
+            if isinstance(v0, dict):
+                return {k: merge([v[k] for v in vals], str(k)) for k in v0}
+            if isinstance(v0, list):
+                return [merge([v[i] for v in vals], key) for i in range(len(v0))]
+            if isinstance(v0, np.ndarray) and v0.ndim >= 1:
+                if v0.shape[0] == n_s[0]:  # per sample
+                    return np.concatenate([v0] + [v[1:] for v in vals[1:]])
+                if v0.shape[0] == n_s[0] - 1:  # per interval
+                    return np.concatenate(vals)
+                return v0
+            if key.startswith("max_") and isinstance(v0, (float, int, np.floating)):
+                return max(vals)
+            return v0
+
+        m = merge([{"t": p.t, "nu": p.nu, "W": p.W, "p": p.p, "ports": p.ports, "subsystems": p.subsystems,
+                    "joints": p.joints, "outer": p.outer} for p in parts])
+        f0 = parts[0]
+        return GraphFlows(t=m["t"], dt=f0.dt, nu=m["nu"], W=m["W"], p=m["p"], ports=m["ports"], cuts=f0.cuts,
+                          subsystems=m["subsystems"], joints=m["joints"], outer=m["outer"], info=f0.info)
 
 
 # ----------------------------------------------------------------------------------------- interval integrals
 
 
-class _Quad:
-    """Interval integrals on samples ``0 .. n_s-1`` (intervals between consecutive samples).
+class _QuadConst:
+    """What the interval integrals of one plant need that does not depend on the run: per mode, the
+    exact propagators of the repeated integrals, of the mid-interval state and of the Gauss-Legendre nodes
+    (matrix exponentials, computed once per audit and shared by every block of the run)."""
 
-    A *smooth* factor is given by its samples (linear inside an interval); a *plant* factor by matrices
-    ``(Lq, Lqd, Lu)`` acting on the modal state and the held command."""
-
-    def __init__(self, h: float, q: Array, qd: Array, u: Array, omega: Array, zeta: Array, b: Array,
-                 low: float = 0.05, gauss: int = 16) -> None:
-        self.h = h
+    def __init__(self, h: float, omega: Array, zeta: Array, b: Array, low: float = 0.05, gauss: int = 16) -> None:
+        self.h, self.omega, self.zeta, self.b = h, omega, zeta, b
         nm = omega.size
-        bu = u @ b.T  # modal input of every sample's held command
         nI = 4  # repeated integrals I^(1..4) of q, on (q0, qd0, beta)
-        c = np.zeros((nI, nm, 3))
-        mid = np.zeros((nm, 2, 3))
+        self.c = np.zeros((nI, nm, 3))
+        self.mid = np.zeros((nm, 2, 3))
+        xg, wg = np.polynomial.legendre.leggauss(gauss)
+        self.gw = 0.5 * h * wg
+        self.gc = np.zeros((gauss, nm, 2, 3))
         for i in range(nm):
             w, z = float(omega[i]), float(zeta[i])
             A = np.zeros((3 + nI, 3 + nI))
@@ -189,9 +371,29 @@ class _Quad:
             A[3, 0] = 1.0
             for j in range(1, nI):
                 A[3 + j, 2 + j] = 1.0
-            E = scipy.linalg.expm(A * h)
-            c[:, i] = E[3:, :3]
-            mid[i] = scipy.linalg.expm(A * (0.5 * h))[:2, :3]
+            self.c[:, i] = scipy.linalg.expm(A * h)[3:, :3]
+            self.mid[i] = scipy.linalg.expm(A * (0.5 * h))[:2, :3]
+            A3 = A[:3, :3]
+            for g, xi in enumerate(xg):
+                self.gc[g, i] = scipy.linalg.expm(A3 * (0.5 * h * (xi + 1.0)))[:2]
+        # modes Simpson resolves (omega h <= low) and the fast ones (integrated exactly against them)
+        self.lo = omega * h <= low
+        self.hi = ~self.lo
+        self.gc_hi = self.gc[:, self.hi]
+
+
+class _Quad:
+    """Interval integrals on samples ``0 .. n_s-1`` (intervals between consecutive samples).
+
+    A *smooth* factor is given by its samples (linear inside an interval); a *plant* factor by matrices
+    ``(Lq, Lqd, Lu)`` acting on the modal state and the held command."""
+
+    def __init__(self, const: _QuadConst, q: Array, qd: Array, u: Array) -> None:
+        h, omega, zeta, b = const.h, const.omega, const.zeta, const.b
+        self.h = h
+        nI = 4
+        c, mid = const.c, const.mid
+        bu = u @ b.T  # modal input of every sample's held command
         q0, qd0, b0 = q[:-1], qd[:-1], bu[:-1]
         I = [q0 * c[j][:, 0] + qd0 * c[j][:, 1] + b0 * c[j][:, 2] for j in range(nI)]
         # int tau^k q = sum_j C(k, j) h^(k-j) (-1)^j j! I^(j+1)   (Cauchy: I^(n) = int (h-tau)^(n-1)/(n-1)! q)
@@ -221,19 +423,25 @@ class _Quad:
         self.qm = q0 * mid[:, 0, 0] + qd0 * mid[:, 0, 1] + b0 * mid[:, 0, 2]
         self.qdm = q0 * mid[:, 1, 0] + qd0 * mid[:, 1, 1] + b0 * mid[:, 1, 2]
         self.q, self.qd, self.u = q, qd, u
-        # Gauss-Legendre nodes on [0, h] and the exact modal states there (coefficients on q0, qd0, beta)
-        xg, wg = np.polynomial.legendre.leggauss(gauss)
-        self.gw = 0.5 * h * wg
-        self.gc = np.zeros((gauss, nm, 2, 3))
-        for g, xi in enumerate(xg):
-            for i in range(nm):
-                w, z = float(omega[i]), float(zeta[i])
-                A = np.array([[0.0, 1.0, 0.0], [-w * w, -2.0 * z * w, 1.0], [0.0, 0.0, 0.0]])
-                self.gc[g, i] = scipy.linalg.expm(A * (0.5 * h * (xi + 1.0)))[:2]
+        self.gw = const.gw
         self._x0 = (q0, qd0, b0)
-        # modes Simpson resolves (omega h <= low) and the fast ones (integrated exactly against them)
-        self.lo = omega * h <= low
-        self.hi = ~self.lo
+        self.lo, self.hi = const.lo, const.hi
+        self._const = const
+        self._z_hi: Array | None = None
+
+    def _gauss_values(self, L: tuple[Any, Any, Any]) -> Array:
+        """A plant factor's fast-mode part at every Gauss node of every interval, ``(n, G, d)``: one product
+        of the interval's start state with the node propagators folded into the factor."""
+        if self._z_hi is None:
+            self._z_hi = np.hstack([a[:, self.hi] for a in self._x0])
+        C = self._const.gc_hi  # (G, nhi, 2, 3): (q, qd) at the node from (q0, qd0, beta)
+        G, nhi = C.shape[0], C.shape[1]
+        d = next(a.shape[0] for a in L[:2] if a is not None)
+        M = np.zeros((3, nhi, G, d))
+        for r, A in enumerate(L[:2]):
+            if A is not None:
+                M += np.einsum("di,gij->jigd", A[:, self.hi], C[:, :, r, :])
+        return (self._z_hi @ M.reshape(3 * nhi, G * d)).reshape(-1, G, d)
 
     # Smooth factors: samples (n_s, d), linear inside an interval, or polynomial coefficients in tau
     # (n_s - 1, degree + 1, d) as made by :meth:`lin` and :meth:`hermite`.
@@ -341,15 +549,8 @@ class _Quad:
             G = self._moments(Lf, self.hi)
             out = out + np.sum(a_ * G[0] + c1 * G[1] + c2 * G[2], axis=1)
         # fast x fast: Gauss-Legendre on the exact states at the nodes
-        h1 = self._part(L1, self.hi, False)
-        h2 = self._part(L2, self.hi, False)
-        q0, qd0, b0 = self._x0
-        for g in range(self.gw.size):
-            c = self.gc[g]
-            qg = q0 * c[:, 0, 0] + qd0 * c[:, 0, 1] + b0 * c[:, 0, 2]
-            qdg = q0 * c[:, 1, 0] + qd0 * c[:, 1, 1] + b0 * c[:, 1, 2]
-            out = out + self.gw[g] * np.sum(self._val(h1, qg, qdg, u0) * self._val(h2, qg, qdg, u0), axis=1)
-        return out
+        g1, g2 = self._gauss_values(L1), self._gauss_values(L2)
+        return out + np.einsum("g,ngd,ngd->n", self.gw, g1, g2)
 
 
 # ----------------------------------------------------------------------------------------- flows
@@ -392,14 +593,18 @@ class GraphFlows:
     info: dict[str, Any]
 
 
-def _port_flow(Q: _Quad, view: View, port: Port, V: Array, F: Array) -> tuple[Array, Array]:
-    """Interval energies and per-sample powers of ``p = (V_r - V) . (F_r - F)``."""
+def _port_flow(Q: _Quad, view: View, port: Port, V: Array, F: Array, actual: Array | None = None
+               ) -> tuple[Array, Array, Array]:
+    """Interval energies and per-sample powers of ``p = (V_r - V) . (F_r - F)``, and the interval energies
+    of the actual power ``V . F`` (pass them back as ``actual`` for the other side of the same port)."""
     Vr = view.Vr if view.Vr_poly is None else view.Vr_poly
     Fr = view.Fr if view.Fr_poly is None else view.Fr_poly
-    W = (Q.ss(Vr, Fr) - Q.sp(Vr, Lq=port.AF, Lu=port.CF) - Q.sp(Fr, Lqd=port.LV)
-         + Q.pp((None, port.LV, None), (port.AF, None, port.CF)))
+    if actual is None:
+        zero_F = not (np.any(port.AF) or np.any(port.CF))
+        actual = np.zeros(Q.dq.shape[0]) if zero_F else Q.pp((None, port.LV, None), (port.AF, None, port.CF))
+    W = Q.ss(Vr, Fr) - Q.sp(Vr, Lq=port.AF, Lu=port.CF) - Q.sp(Fr, Lqd=port.LV) + actual
     p = np.sum((view.Vr - V) * (view.Fr - F), axis=1)
-    return W, p
+    return W, p, actual
 
 
 def _deformation(Z: Array, xn: Array) -> Array:
@@ -415,38 +620,53 @@ def _deformation(Z: Array, xn: Array) -> Array:
 
 
 def _quad_form(A: Array, M: Array) -> Array:
-    return 0.5 * np.einsum("ij,jk,ik->i", A, M, A)
+    return 0.5 * np.sum((A @ M) * A, axis=1)
 
 
-def compute_graph_flows(model: Any, plant: Any, controller: Any, data: GraphData) -> GraphFlows:
-    """The flows, budgets and port views of a graph run (module docstring)."""
+def compute_graph_flows(model: Any, plant: Any, controller: Any, data: GraphData,
+                        ctx: dict[str, Any] | None = None) -> GraphFlows:
+    """The flows, budgets and port views of a graph run or of one block of it (module docstring).
+
+    ``ctx`` carries what the blocks of one run share: the quadrature's constants, the field operators and
+    the law replays' filter states (blocks must come in order, each starting where the last one's
+    intervals end). The flows cover the data's samples ``1 .. n - 2``.
+    """
     from vdcgraph.control.series import series_field_operator
 
     src = _source(controller)
     asm = plant.assembly
     h = data.dt
+    ctx = {} if ctx is None else ctx
+    march = src.method == "marching"
+    reps = data.reps
+    field_rates: dict[str, Array] = {}
+    if march:
+        # The march keeps values only (J = 1): the velocity and acceleration of every required row are
+        # its centred first and second differences in time (the law's own (45)-(46) are backward ones: an
+        # O(dT) shift); both need the samples next to a used one only.
+        v = reps[..., 0]
+        d2 = np.zeros_like(v)
+        d2[1:-1] = (v[2:] - 2.0 * v[1:-1] + v[:-2]) / h**2
+        reps = np.stack([v, np.gradient(v, h, axis=0), d2], axis=-1)
+        field_rates = {k: np.gradient(f_, h, axis=0) for k, f_ in data.fields.items()}
     n = data.t.size
-    if n < 5:
-        raise ValueError("the audit needs a run of at least 5 samples")
+    if n < 3:
+        raise ValueError("the audit needs a block of at least 3 samples")
     nm = plant.n_modes
     Phi, om, ze = plant.Phi, plant.omega, plant.zeta
-    b = Phi.T @ asm.B
+    if "quad" not in ctx:
+        ctx["quad"] = _QuadConst(h, om, ze, Phi.T @ asm.B)
+    b = ctx["quad"].b
     Dq = 2.0 * ze * om
     nu_in = len(plant.input_names)
     sl = slice(1, n - 1)
     q, qd, u = data.x[sl, :nm], data.x[sl, nm:], data.u[sl]
-    Q = _Quad(h, q, qd, u, om, ze, b)
+    Q = _Quad(ctx["quad"], q, qd, u)
+    replay = ctx.setdefault("replay", _Replay())
     L = data.log
     J = src.J
     by_name = {s_.name: s_ for s_ in model.subsystems}
     node_of = {nd.name: k for k, nd in enumerate(src.nodes)}
-    reps = data.reps
-    march = src.method == "marching"
-    if march:
-        # The march keeps values only (J = 1): the velocity and acceleration of every required row are
-        # its centred differences in time (the law's own (45)-(46) are backward ones: an O(dT) shift).
-        d1 = np.gradient(reps[..., 0], h, axis=0)
-        reps = np.stack([reps[..., 0], d1, np.gradient(d1, h, axis=0)], axis=-1)
 
     def cd(A: Array) -> Array:  # centred difference on the used samples
         return (A[2:] - A[:-2]) / (2.0 * h)
@@ -476,13 +696,16 @@ def compute_graph_flows(model: Any, plant: Any, controller: Any, data: GraphData
         xn = np.linspace(0.0, mesh.length, mesh.n_elements + 1)
         if march:  # the stored field on the plant's nodes, its rate by centred differences
             zr_all = data.fields[sub.name]
-            zdr_all = np.gradient(zr_all, h, axis=0)
+            zdr_all = field_rates[sub.name]
         else:  # the series from the tip jets: value and exact rate
-            P0 = np.zeros((nl, 4 * J))
-            P1 = np.zeros((nl, 4 * J))
-            for space in (0, 1):
-                P0[space::2] = series_field_operator(src.K, nd.rho, nd.EI, nd.length, xn, space, 0)
-                P1[space::2] = series_field_operator(src.K, nd.rho, nd.EI, nd.length, xn, space, 1)
+            if ("series", sub.name) not in ctx:
+                P0 = np.zeros((nl, 4 * J))
+                P1 = np.zeros((nl, 4 * J))
+                for space in (0, 1):
+                    P0[space::2] = series_field_operator(src.K, nd.rho, nd.EI, nd.length, xn, space, 0)
+                    P1[space::2] = series_field_operator(src.K, nd.rho, nd.EI, nd.length, xn, space, 1)
+                ctx[("series", sub.name)] = (P0, P1)
+            P0, P1 = ctx[("series", sub.name)]
             tips = data.tips[sub.name].reshape(n, -1)
             zr_all, zdr_all = tips @ P0.T, tips @ P1.T
         zr, zdr = zr_all[sl], zdr_all[sl]
@@ -491,7 +714,10 @@ def compute_graph_flows(model: Any, plant: Any, controller: Any, data: GraphData
         # The plant's rigid modes carry no elastic force (omega = 0 is what it integrates); their computed
         # shapes strain by round-off (1e-13), which the stiffness would turn into spurious forces.
         Tphi_d[:, om == 0.0] = 0.0
-        R = cd(zdr_all) @ Ml + zr_d @ Kl  # the field's generalized force at the samples (for the views)
+        # the field's acceleration at the samples: the centred difference of its exact rate (series), the
+        # compact second difference of the stored field (march): both from the neighbouring samples alone
+        acc = (zr_all[2:] - 2.0 * zr_all[1:-1] + zr_all[:-2]) / h**2 if march else cd(zdr_all)
+        R = acc @ Ml + zr_d @ Kl  # the field's generalized force at the samples (for the views)
         # Inside an interval: the cubic through (z_r, zd_r) at both ends, so that d/dt of every energy
         # of the field is exact and nu's budget closes up to what the field is not (a beam on this mesh).
         zr_p = Q.hermite(zr, zdr)
@@ -520,9 +746,8 @@ def compute_graph_flows(model: Any, plant: Any, controller: Any, data: GraphData
         trunc = plant.n_modes < asm.M.shape[0]
         W_tr = (-Q.sp(zdr_p[:, :, inner], Lq=Ai, Lu=Ci) + Q.pp((None, Tphi[inner], None), (Ai, None, Ci))) if trunc \
             else np.zeros(n - 3)
-        damp_direct = Q.sp(zdr_p, Lqd=Lg) - Q.pp((None, Tphi, None), (None, Lg, None))
         own[sub.name] = {"kind": "link", "exact": exact, "interior": W_int, "truncation": W_tr,
-                         "damping_direct": damp_direct, "max_interior_force": float(np.abs(R[:, inner]).max()),
+                         "max_interior_force": float(np.abs(R[:, inner]).max()),
                          "max_plant_interior_force": float(np.abs(q @ Ai.T + u @ Ci.T).max()),
                          "tips": [f"{sub.name}.T"], "G": G}
 
@@ -559,9 +784,8 @@ def compute_graph_flows(model: Any, plant: Any, controller: Any, data: GraphData
         E_b = _quad_form(qd @ LB.T, MB)
         exact = (Q.ss(VrB, MVdr) - Q.sp(MVdr, Lqd=LB)
                  - Q.sp(VrB, Lq=(MB @ LB) * (-(om**2)), Lqd=-Lg, Lu=MB @ LB @ b) + np.diff(E_b))
-        damp_direct = Q.sp(VrB, Lqd=Lg) - Q.pp((None, LB, None), (None, Lg, None))
         own[nd.name] = {"kind": "body", "exact": exact, "interior": W_int, "truncation": np.zeros(n - 3),
-                        "damping_direct": damp_direct, "tips": tips_b}
+                        "tips": tips_b}
 
     # ---- joints: the solver's rows of what follows, V_rT1 = V_rB2 - (0, qd_r) with the law's qd_r
     joint_actual: dict[str, Port] = {}
@@ -629,8 +853,9 @@ def compute_graph_flows(model: Any, plant: Any, controller: Any, data: GraphData
         V = qd @ a.LV.T
         F = q @ a.AF.T + u @ a.CF.T
         up_key, dn_key = f"{up.name}.{cut.upstream_port}", f"{dn.name}.{dn.base_port}"
+        actual = None
         for key in (up_key, dn_key):
-            W[key], p[key] = _port_flow(Q, views[key], a, V, F)
+            W[key], p[key], actual = _port_flow(Q, views[key], a, V, F, actual)
             ports[key] = {"V": V, "Vr": views[key].Vr, "F": F, "Fr": views[key].Fr}
             cut_actual[key] = a
         cuts.append({"id": f"{up_key}->{dn_key}", "up": up_key, "down": dn_key, "up_type": up.type,
@@ -645,22 +870,19 @@ def compute_graph_flows(model: Any, plant: Any, controller: Any, data: GraphData
     W[f"{bname}.held"] = h * np.sum(Vr_act[:-1] * d, axis=1) - np.sum(dX * d, axis=1)
     W["plant.actuator_work"] = np.sum(dX * Fb, axis=1)
     # The base law's identity: F_r - F = -(k_fB e_f, k_mB e_m), the errors recomputed from the measurements.
-    Lfull = data.log
     rm = src.root_meas
-    v0 = np.diff(Lfull[src.sensor_names[rm[0]]]) / h
-    w0 = src.root_o * np.diff(Lfull[src.sensor_names[rm[1]]]) / h
     errs = []
-    for vr, v_, k_ in ((Lfull["yd_r0"], v0, src.k_fB), (Lfull["ydp_r0"], w0, src.k_mB)):
-        e_ = _lowpass_cascade(vr - np.concatenate([[0.0], v_]), src.base_pole, src.base_order)
-        errs.append(k_ * e_)
+    for key, vr, meas_, o_, k_ in (("base.f", L["yd_r0"], L[src.sensor_names[rm[0]]], 1.0, src.k_fB),
+                                   ("base.m", L["ydp_r0"], L[src.sensor_names[rm[1]]], src.root_o, src.k_mB)):
+        errs.append(k_ * replay(key, data.k0, h, vr, meas_, o_, src.base_pole, src.base_order))
     law_F = np.column_stack(errs)[sl]
-    applied = np.column_stack([Lfull["f_B"] - Lfull["f_Br"], Lfull["m_B"] - Lfull["m_Br"]])[sl]
+    applied = np.column_stack([L["f_B"] - L["f_Br"], L["m_B"] - L["m_Br"]])[sl]
     mask = np.array([base_sub.params.actuation == "free", base_sub.params.actuation != "clamped"])
     law_err = float(np.abs((applied - law_F)[:, mask]).max()) if mask.any() else 0.0
     law_mag = float(np.abs(applied[:, mask]).max()) if mask.any() else 0.0
     outer.append({"port": bname, "sign": 1.0, "what": f"base actuator ({base_sub.params.actuation})",
                   "held": f"{bname}.held", "filtered": src.base_pole is not None,
-                  "law_error": law_err / max(law_mag, 1e-300), "law_magnitude": law_mag})
+                  "max_law_error": law_err, "max_law_magnitude": law_mag})
     outer.append({"port": f"{ee.name}.B", "sign": -1.0, "what": "end effector (49)-(50)", "end_effector": ee.name,
                   "params": src.tip, "velocity_error": Vr_tip - vdm,
                   "integrals": np.column_stack([L["int_ef"], L["int_em"]])[sl]})
@@ -673,7 +895,7 @@ def compute_graph_flows(model: Any, plant: Any, controller: Any, data: GraphData
             key = f"{s_.name}.{prt}"
             a = Port(asm.port_rows(s_.index, prt) @ Phi, zero_q, zero_u)
             V = qd @ a.LV.T
-            W[key], p[key] = _port_flow(Q, views[key], a, V, np.zeros_like(V))
+            W[key], p[key], _ = _port_flow(Q, views[key], a, V, np.zeros_like(V))
             ports[key] = {"V": V, "Vr": views[key].Vr, "F": np.zeros_like(V), "Fr": views[key].Fr}
             outer.append({"port": key, "sign": -1.0,
                           "what": f"free tip of {s_.name} (released tip values; F_rT = 0 in the controller)"})
@@ -687,7 +909,6 @@ def compute_graph_flows(model: Any, plant: Any, controller: Any, data: GraphData
         W[f"{name}.interior"] = o["interior"]
         W[f"{name}.truncation"] = o["truncation"]
         W[f"{name}.damping"] = o["exact"] - (WB - WT) - o["interior"] - o["truncation"]
-        W[f"{name}.damping_direct"] = o["damping_direct"]
         entry = {"name": name, "kind": o["kind"], "B": f"{name}.B", "T": list(o["tips"]), "damping": f"{name}.damping",
                  "explained": {"interior": f"{name}.interior", "truncation": f"{name}.truncation"}}
         for k in ("max_interior_force", "max_plant_interior_force"):
@@ -698,9 +919,8 @@ def compute_graph_flows(model: Any, plant: Any, controller: Any, data: GraphData
     joints = []
     for nd in src.joints:
         ji = jinfo[nd.name]
-        qm = L[f"{nd.name}.q"]
         # The law's filtered velocity error, recomputed from the measured angle (not from the logged tau).
-        err = _lowpass_cascade(L[f"{nd.name}.qd_r"] - np.concatenate([[0.0], np.diff(qm) / h]), nd.pole, nd.order)
+        err = replay(f"joint.{nd.name}", data.k0, h, L[f"{nd.name}.qd_r"], L[f"{nd.name}.q"], 1.0, nd.pole, nd.order)
         up_cut = model.cuts[by_name[nd.name].base_cut]
         dn_cut = next(c_ for c_ in model.cuts if c_.upstream == by_name[nd.name].index)
         joints.append({"name": nd.name, "B": f"{nd.name}.B", "T": f"{nd.name}.T", "k_q": nd.k_q, "e_q": err[sl],

@@ -52,36 +52,7 @@ def _figures(report: Any) -> list[tuple[str, str, str]]:
         return base64.b64encode(png_bytes(fig)).decode()
 
     layout = report.meta.get("layout")
-    if layout:
-        return out + _graph_figures(s, t, layout, png, plt)
-    for cut, up, down in (("base.T->link.B", "base.T", "link.B"), ("link.T->tip.B", "link.T", "tip.B")):
-        out.append(_cut_figure(s, t, cut, up, down, png, plt))
-    fig, ax = plt.subplots(3, 1, figsize=(8, 6.5), sharex=True)
-    ax[0].plot(t, s["nu.link"], lw=0.8, label="nu (Hermite space)")
-    if np.any(s["nu.link.truncated"] > 0):
-        ax[0].plot(t, s["nu.link.truncated"], lw=0.8, label="part in modes the plant drops")
-    ax[0].set_ylabel("nu [J]")
-    ax[0].legend(fontsize=7)
-    ax[1].plot(t, s["nu.link"] - s["nu.link"][0], lw=0.8, label="nu(t) - nu(0)")
-    ax[1].plot(t, s["budget.link.rhs"], lw=0.8, ls="--", label="int (-s + p_B - p_T)")
-    ax[1].set_ylabel("[J]")
-    ax[1].legend(fontsize=7)
-    ax[2].plot(t, s["budget.link.residual"], lw=0.8, label="budget residual")
-    ax[2].plot(t, s["budget.link.interior"], lw=0.8, ls="--", label="explained: interior (field not a beam)")
-    ax[2].plot(t, s["budget.link.truncation"], lw=0.8, ls=":", label="explained: truncation")
-    ax[2].set_ylabel("[J]")
-    ax[2].set_xlabel("t [s]")
-    ax[2].legend(fontsize=7)
-    out.append(("budget.link", "link: nu and its budget", png(fig)))
-    fig, ax = plt.subplots(1, 1, figsize=(8, 2.8))
-    ax.plot(t, s["W.link.damping"], lw=0.8, label="int -s (plant damping on the error)")
-    ax.plot(t, s["W.base.T"], lw=0.8, label="int p, base actuator (outer)")
-    ax.plot(t, -s["W.tip.B"], lw=0.8, label="-int p, end effector (outer)")
-    ax.set_ylabel("[J]")
-    ax.set_xlabel("t [s]")
-    ax.legend(fontsize=7)
-    out.append(("outer", "dissipation and outer-port flows", png(fig)))
-    return out
+    return _graph_figures(s, t, layout, png, plt) if layout else out
 
 
 def _cut_figure(s: dict[str, Any], t: Any, cut: str, up: str, down: str, png: Any, plt: Any) -> tuple[str, str, str]:
@@ -146,24 +117,25 @@ def _rows(report: Any) -> list[tuple[str, str, str, str, str]]:
 
 
 def _write_series(series: dict[str, Any], path: Path) -> None:
-    """The audit's time series (port flows p.*, their integrals W.*, nu.*, budgets), one column each."""
+    """The audit's time series (port flows p.*, their integrals W.*, nu.*, budgets), one compressed column
+    each (``numpy.load(path)["p.base.T"]``); ``t`` [s] is the time of every sample."""
     cols = {k: np.asarray(v) for k, v in series.items() if np.ndim(v) == 1}
     n = len(cols.get("t", ()))
     cols = {k: v for k, v in cols.items() if v.size == n}
     if not n:
         return
-    names = ["t", *[k for k in cols if k != "t"]]
-    with atomic_open(path, "w", encoding="utf-8", newline="") as fh:
-        np.savetxt(fh, np.column_stack([cols[k] for k in names]), delimiter=",", header=",".join(names),
-                   comments="", fmt="%.12g")
+    with atomic_open(path, "wb") as fh:
+        np.savez_compressed(fh, **cols)
 
 
-def write_report(report: Any, out: Path) -> Path:
-    """Write audit.json, audit_series.csv, report.md and report.html into ``out``, each atomically."""
+def write_report(report: Any, out: Path, series: bool = False) -> Path:
+    """Write audit.json, report.md and report.html (and with ``series`` audit_series.npz) into ``out``,
+    each atomically."""
     out = prepare_out_dir(out, "output folder")
     data = report.to_dict()
     write_atomic(out / "audit.json", json.dumps(data, indent=2) + "\n")
-    _write_series(report.series, out / "audit_series.csv")
+    if series:
+        _write_series(report.series, out / "audit_series.npz")
     meta = report.meta
     head = (f"robot {report.robot}; propagation {meta.get('propagation')}"
             + (f", K = {meta['series_order']}" if "series_order" in meta else f", N = {meta.get('sections')}")

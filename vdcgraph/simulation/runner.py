@@ -65,7 +65,8 @@ def simulate(
         Called every step as ``observer(k, x, s, y, u)`` after the controller's step and before the
         plant's: the plant state at t_k, the controller state after sample k, the measurements and the
         commands held over [t_k, t_k + dT). For analyses that need every sample (the audit); it must not
-        modify its arguments.
+        modify its arguments. An observer with a ``bind`` method gets it called once before the loop
+        with the run's :class:`LiveRun` (the logs, row k final once the observer has seen step k).
     ideal_sensors : bool
         Ignore ``model.sensors`` (no noise, no quantization). With noisy sensors, ``simulate`` also runs
         this noise-free twin and reports the command noise (RMS of f_B, m_B about it) in the summary.
@@ -152,6 +153,9 @@ def _simulate(model: Any, duration: float | None, *, progress: Callable[[int, in
 
         live = rerun if isinstance(rerun, LiveLogger) else LiveLogger(rerun)
         live.start(LiveRun(model, P, C, t, ref, meas_log, ctrl_log, names))
+    bind = getattr(observer, "bind", None)
+    if callable(bind):  # an observer reading the logs as they fill (the streaming audit)
+        bind(LiveRun(model, P, C, t, ref, meas_log, ctrl_log, names))
     observer = _chain(observer, live, _Pacer(realtime, dt) if realtime else None)
     t0 = time.perf_counter()
     fast = None
