@@ -1,52 +1,79 @@
-"""Budget residuals of the power-flow audit (issue 6 closing note) and its cost.
+"""Cost and verdicts of the power-flow audit on every bundled robot (issue 16).
 
-Marching on the converged damped plant (zeta 0.01, lp4@10 Hz damper, 4th-order 5 Hz tip low-pass; docs/theory.md section 3)
-at N = 50, 100, 200, and the series law of the robust robots at K = 1, 2, 3.
+For each robot, in its own subprocess (so that the peak resident memory is the audit's): a warm-up run,
+then ``simulate`` and ``audit`` of the same duration side by side (CPU time, ``time.process_time``), the
+peak resident set size of the process (``ru_maxrss``: imports and the simulation's own logs included), the
+verdict and the named causes of its warns and fails.
 
-    python benchmarks/bench_audit.py [duration]
+    OMP_NUM_THREADS=1 OPENBLAS_NUM_THREADS=1 python benchmarks/bench_audit.py [DURATION] [ROBOT ...]
+
+DURATION defaults to each robot's own ``simulation.duration``; ``--phases`` adds the verdict per phase.
 """
 
 from __future__ import annotations
 
-import re
+import json
+import os
+import subprocess
 import sys
-import time
+from pathlib import Path
 
-import vdcgraph
-from vdcgraph.analysis.audit import audit
-from vdcgraph.graph.load import load_robot_text
-
-MARCH = {"plant": {"zeta": 0.01, "flexible_modes": "all"},
-         "controller": {"propagation": "marching", "base_damper": {"type": "filtered", "order": 4, "cutoff": 10.0},
-                        "tip_lowpass": {"order": 4, "cutoff": 5.0}}}
+ROOT = Path(__file__).resolve().parents[1]
 
 
-def with_sections(name: str, N: int):
-    m = vdcgraph.load_robot(name)
-    return load_robot_text(re.sub(r"(sections:\s*)\d+", rf"\g<1>{N}", m.source_text), f"{name}.yaml")
+def one(name: str, duration: float | None) -> dict:
+    import resource
+    import time
 
+    import vdcgraph
+    from vdcgraph.analysis.audit import audit
+    from vdcgraph.errors import ConfigError
 
-def row(label: str, model, T: float) -> None:
-    t0 = time.perf_counter()
+    model = vdcgraph.load_robot(name)
+    T = float(model.simulation.duration if duration is None else duration)
+    try:
+        audit(model, min(T, 0.05), mesh_study=False)  # warm-up: imports, caches
+    except ConfigError as exc:
+        return {"robot": name, "T": T, "skipped": str(exc).splitlines()[0][:90]}
+    t0 = time.process_time()
+    vdcgraph.simulate(model, duration=T)
+    t_sim = time.process_time() - t0
+    t0 = time.process_time()
     r = audit(model, T, mesh_study=False)
-    wall = time.perf_counter() - t0
-    b, c0, c1 = r.check("budget.link"), r.check("cut.base.T->link.B"), r.check("cut.link.T->tip.B")
-    o = r.check("outer.base.T")
-    print(f"{label:28s} budget {100 * b.value:7.3f} % ({b.details['abs_J']:.2e} J)  "
-          f"F_Br mismatch {100 * max(c0.details['wrench_rel_f'], c0.details['wrench_rel_m']):6.3f} %  "
-          f"cut B {100 * c0.details['power_rel']:6.2f} %  cut T {100 * c1.details['power_rel']:6.2f} %  "
-          f"base law {100 * o.details.get('law_ratio', o.value):+7.2f} %  [{r.verdict}, {wall:.1f} s]")
+    t_audit = time.process_time() - t0
+    rss = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024.0  # [MiB] (Linux: KiB)
+    causes = sorted({f"{c.id}: {c.cause or 'unexplained'}" for c in r.checks if c.verdict != "pass"})
+    phases = {k: v for k, v in r.meta.get("phases", {}).items()}
+    return {"robot": name, "T": T, "sim": t_sim, "audit": t_audit, "rss": rss, "verdict": r.verdict,
+            "causes": causes, "phases": phases}
 
 
 def main() -> None:
-    T = float(sys.argv[1]) if len(sys.argv) > 1 else 6.0
-    for system, robust in (("paper_system1", "system1_robust"), ("paper_system2", "system2_robust")):
-        for N in (50, 100, 200):
-            row(f"{system} march N={N}", with_sections(system, N).with_overrides(**MARCH), T)
-        for K in (1, 2, 3):
-            row(f"{robust} series K={K}", vdcgraph.load_robot(robust).with_overrides(
-                controller={"series_order": K}), T)
-        row(f"{system} (as filed)", vdcgraph.load_robot(system), T)
+    args = [a for a in sys.argv[1:] if not a.startswith("--")]
+    if args and args[0] == "one":
+        print(json.dumps(one(args[1], float(args[2]) if args[2] != "-" else None)))
+        return
+    duration = None
+    if args and args[0].replace(".", "", 1).isdigit():
+        duration = float(args.pop(0))
+    names = args or sorted(p.stem for p in (ROOT / "robots").glob("*.yaml"))
+    env = {**os.environ, "PYTHONPATH": str(ROOT), "OMP_NUM_THREADS": "1", "OPENBLAS_NUM_THREADS": "1"}
+    print(f"{'robot':22s} {'T [s]':>6s} {'sim [s]':>8s} {'audit [s]':>9s} {'ratio':>6s} {'peak MiB':>8s}  verdict  causes")
+    for name in names:
+        out = subprocess.run([sys.executable, __file__, "one", name, "-" if duration is None else str(duration)],
+                             capture_output=True, text=True, env=env, cwd=ROOT)
+        if out.returncode != 0:
+            print(f"{name:22s} error: {out.stderr.strip().splitlines()[-1] if out.stderr.strip() else out.returncode}")
+            continue
+        d = json.loads(out.stdout.strip().splitlines()[-1])
+        if "skipped" in d:
+            print(f"{name:22s} {d['T']:6.0f}  not audited: {d['skipped']}")
+            continue
+        print(f"{name:22s} {d['T']:6.0f} {d['sim']:8.2f} {d['audit']:9.2f} {d['audit'] / d['sim']:6.2f} "
+              f"{d['rss']:8.0f}  {d['verdict']:7s}  {'; '.join(d['causes']) or '-'}")
+        if "--phases" in sys.argv:
+            for ph, v in d["phases"].items():
+                print(f"{'':22s}   phase {ph}: {v}")
 
 
 if __name__ == "__main__":

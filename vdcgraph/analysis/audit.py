@@ -170,8 +170,13 @@ def _prepare(model: Any, controller: Any, plant: Any) -> tuple[Any, Any]:
     return P, C
 
 
+#: Numbers the streaming audit keeps per step and subsystem (the flows of its ports, their integrals,
+#: nu and the budgets' series, and the evaluation's temporaries): measured about 40 on two_link_arm.
+AUDIT_NUMBERS_PER_SUBSYSTEM = 60
+
+
 def _check_audit_size(model: Any, T: float) -> None:
-    """Refuse, before it starts, an audit whose records would exceed the memory bound of a run."""
+    """Refuse, before it starts, an audit whose run and flows would exceed the memory bound of a run."""
     from vdcgraph.description.limits import (
         MAX_RUN_BYTES,
         MAX_STEPS,
@@ -184,8 +189,8 @@ def _check_audit_size(model: Any, T: float) -> None:
     n = steps(T, float(model.simulation.dt)) if np.isfinite(T) and T > 0 else np.inf
     table = subsystem_table(model.subsystems)
     loads = len(getattr(model, "disturbances", None) or {})
-    need = run_bytes(n, table, plant_coordinates(table, int(model.plant.elements))[0], audit=True,
-                     loads=loads) if n <= MAX_STEPS else np.inf
+    need = (run_bytes(n, table, plant_coordinates(table, int(model.plant.elements))[0], loads=loads)
+            + 8.0 * n * AUDIT_NUMBERS_PER_SUBSYSTEM * len(table)) if n <= MAX_STEPS else np.inf
     if need > MAX_RUN_BYTES:
         raise ConfigError(f"{model.source_path or model.name}: an audit of {T:g} s ({n:g} steps) would record "
                           f"about {need / 2**30:.1f} GiB, more than the {MAX_RUN_BYTES / 2**30:g} GiB a run may "
@@ -544,7 +549,7 @@ def evaluate_graph(f: Any) -> tuple[list[Check], dict[str, np.ndarray], dict[str
     fmax = np.zeros(2)
     for cut in f.cuts:
         for key in (cut["up"], cut["down"]):
-            fmax = np.maximum(fmax, np.abs(f.ports[key]["F"]).max(axis=0))
+            fmax = np.maximum(fmax, f.ports[key]["max_F"])
     numbers["wrench_scale"] = fmax.tolist()
     sub_of = {}
     for sub in f.subsystems:
@@ -554,19 +559,18 @@ def evaluate_graph(f: Any) -> tuple[list[Check], dict[str, np.ndarray], dict[str
     cut_mismatch = []
     for cut in f.cuts:
         up, dn = cut["up"], cut["down"]
-        U, D = f.ports[up], f.ports[dn]
-        mag = np.maximum(np.maximum(np.abs(U["Fr"]).max(axis=0), np.abs(D["Fr"]).max(axis=0)),
-                         np.maximum(np.abs(U["F"]).max(axis=0), 1e-3 * fmax))
+        U, D, X = f.ports[up], f.ports[dn], f.ports[cut["id"]]
+        mag = np.maximum(np.maximum(U["max_Fr"], D["max_Fr"]), np.maximum(U["max_F"], 1e-3 * fmax))
         mag = np.maximum(mag, 1e-300)
-        errs = [float(np.abs(U["Fr"][:, i] - D["Fr"][:, i]).max() / mag[i]) for i in range(2)]
+        errs = [float(X["max_dFr"][i] / mag[i]) for i in range(2)]
         wr = max(errs)
         dW = _cum(W[up]) - _cum(W[dn])
         cut_mismatch.append(np.abs(dW))
         scale = max([scales.get(sub_of.get(k, ""), 0.0) for k in (up, dn)]
                     + [float(np.abs(W[up]).sum() + np.abs(W[dn]).sum())]) or 1.0
         pw = float(np.abs(dW).max() / scale)
-        vmag = np.maximum(np.maximum(np.abs(U["Vr"]).max(axis=0), np.abs(D["Vr"]).max(axis=0)), 1e-300)
-        verr = [float(np.abs(U["Vr"][:, i] - D["Vr"][:, i]).max() / vmag[i]) for i in range(2)]
+        vmag = np.maximum(np.maximum(U["max_Vr"], D["max_Vr"]), 1e-300)
+        verr = [float(X["max_dVr"][i] / vmag[i]) for i in range(2)]
         v = _worst([_verdict(wr, TOLERANCES["cut_wrench"]), _verdict(pw, TOLERANCES["cut_power"])])
         comp = ("f", "m")[int(np.argmax(errs))]
         reason = (f"required wrench seen by the two sides differs by {100 * wr:.3g} % (worst: {comp}); required "
@@ -599,7 +603,7 @@ def evaluate_graph(f: Any) -> tuple[list[Check], dict[str, np.ndarray], dict[str
     for o in f.outer:
         if "end_effector" in o:
             ee_check, nu_ee, law, res_ee, sc = _end_effector_budget(
-                o["end_effector"], o["params"], o["integrals"], o["velocity_error"], f.ports[o["port"]]["Fr"], h)
+                o["end_effector"], o["params"], o["integrals"], o["velocity_error"], o["Fr"], h)
             checks.append(ee_check)
             W[f"{o['port']}.held"] = law
             o["held"] = f"{o['port']}.held"

@@ -303,9 +303,9 @@ class GraphRecorder:
 
 
 class FlowStore:
-    """The flows of a run, block after block: per-sample arrays (``p``, ``nu``, port values) drop the
-    block's first sample (the last one of the block before), per-interval ones (``W``) are appended as
-    they are; ``max_*`` numbers are combined by their maximum, every other number is the first block's."""
+    """The flows of a run, block after block: per-sample arrays (``p``, ``nu``) drop the block's first
+    sample (the last one of the block before), per-interval ones (``W``) are appended as they are;
+    ``max_*`` peaks are combined by their maximum, every other number is the first block's."""
 
     def __init__(self) -> None:
         self._parts: list[GraphFlows] = []
@@ -329,14 +329,14 @@ class FlowStore:
                 return {k: merge([v[k] for v in vals], str(k)) for k in v0}
             if isinstance(v0, list):
                 return [merge([v[i] for v in vals], key) for i in range(len(v0))]
-            if isinstance(v0, np.ndarray) and v0.ndim >= 1:
+            if isinstance(v0, np.ndarray) and v0.ndim >= 1 and not key.startswith("max_"):
                 if v0.shape[0] == n_s[0]:  # per sample
                     return np.concatenate([v0] + [v[1:] for v in vals[1:]])
                 if v0.shape[0] == n_s[0] - 1:  # per interval
                     return np.concatenate(vals)
                 return v0
-            if key.startswith("max_") and isinstance(v0, (float, int, np.floating)):
-                return max(vals)
+            if key.startswith("max_"):  # peaks (numbers, or per component)
+                return np.maximum.reduce([np.asarray(v) for v in vals]) if np.ndim(v0) else max(vals)
             return v0
 
         m = merge([{"t": p.t, "nu": p.nu, "W": p.W, "p": p.p, "ports": p.ports, "subsystems": p.subsystems,
@@ -607,6 +607,11 @@ def _port_flow(Q: _Quad, view: View, port: Port, V: Array, F: Array, actual: Arr
     return W, p, actual
 
 
+def _port_peaks(V: Array, Vr: Array, F: Array, Fr: Array) -> dict[str, Array]:
+    """What the checks keep of a port's samples: the peaks of |V|, |V_r|, |F|, |F_r| per component."""
+    return {f"max_{k}": np.abs(v).max(axis=0) for k, v in (("V", V), ("Vr", Vr), ("F", F), ("Fr", Fr))}
+
+
 def _deformation(Z: Array, xn: Array) -> Array:
     """Local Hermite DOFs (last axis: w_0, th_0, w_1, th_1, ...) minus the rigid motion through the base
     node's value and slope. The stiffness annihilates that rigid motion exactly; applying it only to the
@@ -856,10 +861,12 @@ def compute_graph_flows(model: Any, plant: Any, controller: Any, data: GraphData
         actual = None
         for key in (up_key, dn_key):
             W[key], p[key], actual = _port_flow(Q, views[key], a, V, F, actual)
-            ports[key] = {"V": V, "Vr": views[key].Vr, "F": F, "Fr": views[key].Fr}
+            ports[key] = _port_peaks(V, views[key].Vr, F, views[key].Fr)
             cut_actual[key] = a
-        cuts.append({"id": f"{up_key}->{dn_key}", "up": up_key, "down": dn_key, "up_type": up.type,
-                     "down_type": dn.type})
+        cid = f"{up_key}->{dn_key}"
+        ports[cid] = {"max_dFr": np.abs(views[up_key].Fr - views[dn_key].Fr).max(axis=0),
+                      "max_dVr": np.abs(views[up_key].Vr - views[dn_key].Vr).max(axis=0)}
+        cuts.append({"id": cid, "up": up_key, "down": dn_key, "up_type": up.type, "down_type": dn.type})
 
     # ---- outer ports: base actuator, end effector, free tips
     outer = []
@@ -884,7 +891,7 @@ def compute_graph_flows(model: Any, plant: Any, controller: Any, data: GraphData
                   "held": f"{bname}.held", "filtered": src.base_pole is not None,
                   "max_law_error": law_err, "max_law_magnitude": law_mag})
     outer.append({"port": f"{ee.name}.B", "sign": -1.0, "what": "end effector (49)-(50)", "end_effector": ee.name,
-                  "params": src.tip, "velocity_error": Vr_tip - vdm,
+                  "params": src.tip, "velocity_error": Vr_tip - vdm, "Fr": views[f"{ee.name}.B"].Fr,
                   "integrals": np.column_stack([L["int_ef"], L["int_em"]])[sl]})
     for s_ in model.subsystems:
         if s_.type != "flexible_link":
@@ -896,7 +903,7 @@ def compute_graph_flows(model: Any, plant: Any, controller: Any, data: GraphData
             a = Port(asm.port_rows(s_.index, prt) @ Phi, zero_q, zero_u)
             V = qd @ a.LV.T
             W[key], p[key], _ = _port_flow(Q, views[key], a, V, np.zeros_like(V))
-            ports[key] = {"V": V, "Vr": views[key].Vr, "F": np.zeros_like(V), "Fr": views[key].Fr}
+            ports[key] = _port_peaks(V, views[key].Vr, np.zeros_like(V), views[key].Fr)
             outer.append({"port": key, "sign": -1.0,
                           "what": f"free tip of {s_.name} (released tip values; F_rT = 0 in the controller)"})
 
