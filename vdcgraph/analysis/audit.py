@@ -42,7 +42,7 @@ import numpy as np
 from vdcgraph.analysis.audit_graph import GraphFlows
 from vdcgraph.errors import ConfigError, Location
 
-__all__ = ["TOLERANCES", "AuditReport", "Check", "audit", "audit_run_dir", "record"]
+__all__ = ["CAUSES", "NOISE_FLOOR", "TOLERANCES", "AuditReport", "Check", "audit", "audit_run_dir", "record"]
 
 #: Tolerances of the checks (relative; see each check's reason for what it is relative to).
 TOLERANCES: dict[str, dict[str, float]] = {
@@ -65,7 +65,41 @@ TOLERANCES: dict[str, dict[str, float]] = {
     "joint": {"pass": 0.02, "warn": 0.25},
 }
 
+#: The causes a warn or fail may name, each with its remedy (what makes it go away). "unexplained" is a
+#: failure of the audit itself: a residual it cannot attribute, to be investigated.
+CAUSES: dict[str, str] = {
+    "truncated plant": "the plant keeps fewer modes than the mesh has: the controller's field bends in modes the "
+                       "plant drops (plant.flexible_modes: all)",
+    "spatial discretization": "the controller's field is not a beam solution on the plant's mesh: O(dx) for a "
+                              "march, the series' truncation for a series (a larger N or K; see the mesh study)",
+    "jet filter": "the series field takes the tip's required values through the jet filter, the end effector's "
+                  "(47)-(50) are unfiltered (a higher controller.jet_cutoff)",
+    "sampled damper not passive": "a damper on sampled (backward-difference, low-passed) velocity errors is not "
+                                  "passive at every instant (a smaller dT, an unfiltered damper; stability rests on "
+                                  "the certificate)",
+    "held-command staircase": "the command is held over dT while the required wrench moves (a smaller dT)",
+    "time discretization": "the law sums its errors at the samples, the check integrates their interpolation "
+                           "(a smaller dT)",
+    "released tip values": "a free tip's F_rT = 0 is released by design: its required field's tip wrench is not "
+                           "zero on the plant's mesh (no remedy needed)",
+    "round-off": "the flows are below the run's numerical noise floor (1e-9 of its power scale)",
+    "unexplained": "not one of the above: a broken law or a bug (investigate)",
+}
+
+#: Flows whose gross energy is below this share of the run's power scale cannot fail (round-off).
+NOISE_FLOOR = 1e-9
+
 _ORDER = {"pass": 0, "warn": 1, "fail": 2}
+
+
+def _named(c: Check, cause: str) -> Check:
+    """Give a warn or fail its cause (one of :data:`CAUSES`) and remedy; a pass keeps the mechanism its
+    residual has (``details["mechanism"]``: what the global check names when this port's flow is its rise)."""
+    c.details["mechanism"] = cause
+    if c.verdict != "pass":
+        c.cause = cause
+        c.details["remedy"] = CAUSES[cause]
+    return c
 
 
 @dataclass
@@ -121,12 +155,14 @@ class AuditReport:
 
     def to_dict(self) -> dict[str, Any]:
         return {"robot": self.robot, "verdict": self.verdict, "meta": _jsonable(self.meta),
-                "tolerances": TOLERANCES, "checks": [_jsonable(asdict(c)) for c in self.checks]}
+                "tolerances": TOLERANCES, "noise_floor": NOISE_FLOOR, "causes": CAUSES,
+                "checks": [_jsonable(asdict(c)) for c in self.checks]}
 
     def text(self) -> str:
         lines = [f"audit of {self.robot}: {self.verdict}"]
-        for c in self.checks:
-            lines.append(f"  {c.verdict:4s}  {c.id:28s} {c.value:10.3g}  {c.reason}")
+        for c in sorted(self.checks, key=lambda c: -_ORDER[c.verdict]):
+            why = f"  [cause: {c.cause}]" if c.verdict != "pass" else ""
+            lines.append(f"  {c.verdict:4s}  {c.id:28s} {c.value:10.3g}{why}  {c.reason}")
         return "\n".join(lines)
 
     def write(self, out_dir: str | Path, series: bool = False) -> Path:
@@ -304,8 +340,12 @@ def _mesh_study(model: Any, duration: float | None, checks: list[Check], meta: d
         return
     fine, what = refined
     try:
-        _, flows2 = record(fine, duration)
+        res2, flows2 = record(fine, duration)
     except (ConfigError, NotImplementedError, ValueError):
+        return
+    if res2.diverged:
+        meta["mesh_study"] = {"refined": what, "note": f"the refined run diverged at t = "
+                                                      f"{res2.summary.get('diverged_at'):.4g} s: no study"}
         return
     checks2, _, _ = evaluate_graph(flows2)
     by_id = {c.id: c for c in checks2}
@@ -329,7 +369,7 @@ def _mesh_study(model: Any, duration: float | None, checks: list[Check], meta: d
         if ratio < 0.75 and c.verdict == "fail" and (c.kind == "budget" or w1 <= TOLERANCES["cut_wrench"]["warn"]):
             c.verdict = "warn"  # consistent in the limit: a resolution residual, not a broken law
         if ratio < 0.75:
-            c.cause = "spatial discretization"
+            _named(c, "spatial discretization")
             c.reason += (f" Mesh-dependent: at {what} the mismatch is {ratio:.2f} x this one "
                          f"(energy {a2:.3g} J vs {a1:.3g} J); refine the controller's discretization to shrink it.")
         else:
@@ -377,20 +417,38 @@ def _end_effector_budget(name: str, params: Any, integrals: np.ndarray, e: np.nd
     if v != "pass":
         reason += (" Cause: time discretization: the integral sums the errors at the samples, the check "
                    "integrates their linear interpolation (halve dT to halve it).")
-    return (Check(f"budget.{name}", "budget", name, v, b, TOLERANCES["budget"], reason,
-                  {"abs_J": float(np.abs(res).max()), "nu_max_J": float(nu.max()), "power_scale_J": scale,
-                   "int_p_B_J": float(W_B.sum()), "int_minus_s_J": float(neg_s.sum())}),
+    return (_named(Check(f"budget.{name}", "budget", name, v, b, TOLERANCES["budget"], reason,
+                         {"abs_J": float(np.abs(res).max()), "nu_max_J": float(nu.max()), "power_scale_J": scale,
+                          "int_p_B_J": float(W_B.sum()), "int_minus_s_J": float(neg_s.sum()), "scale_J": scale}),
+                   "time discretization"),
             nu, law, res, scale)
 
 
-#: A filtered base damper whose command is its law's (identity checked) fails the outer check only when it
-#: puts in more than this share of its gross flow; below, it is the filter's phase (warn).
-FILTERED_LAW_FAIL = 0.9
+def _phases(c: np.ndarray, t: np.ndarray, move_end: float | None) -> dict[str, dict[str, float]]:
+    """Net and gross energy of a flow (per interval, starting at ``t``) in the phases of the run: ``move``
+    (until the task's trajectory ends) and ``settle`` (after)."""
+    out = {}
+    for name, sel in (("move", t < move_end), ("settle", t >= move_end)) if move_end is not None else ():
+        if sel.any():
+            g = float(np.abs(c[sel]).sum())
+            out[name] = {"net_J": float(c[sel].sum()), "gross_J": g,
+                         "ratio": float(c[sel].sum()) / g if g > 0 else 0.0, "t0": float(t[sel][0]),
+                         "t1": float(t[sel][-1])}
+    return out
 
 
 def _outer_check(cid: str, item: str, what: str, c: np.ndarray, held: np.ndarray | None, tol: dict[str, float],
-                 damping_J: float, filtered: bool = False, law_error: float | None = None) -> Check:
+                 damping_J: float, filtered: bool = False, law_error: float | None = None,
+                 gains: tuple[float, ...] = (), released: bool = False) -> Check:
     """Dissipativity of one flow's contribution ``c`` (per interval) to d(sum nu)/dt."""
+    c_ = _outer_verdict(cid, item, what, c, held, tol, damping_J, filtered, law_error, gains, released)
+    c_.details["scale_J"] = float(np.abs(c).sum())
+    return c_
+
+
+def _outer_verdict(cid: str, item: str, what: str, c: np.ndarray, held: np.ndarray | None, tol: dict[str, float],
+                   damping_J: float, filtered: bool, law_error: float | None, gains: tuple[float, ...],
+                   released: bool) -> Check:
     gross = float(np.abs(c).sum())
     net = float(c.sum())
     if gross <= 1e-300:
@@ -414,24 +472,43 @@ def _outer_check(cid: str, item: str, what: str, c: np.ndarray, held: np.ndarray
             reason += (f" The command is F_r + k e (e: the law's filtered velocity errors, recomputed from the "
                        f"measurements) to {law_error:.3g} relative.")
         broken = law_error is not None and _verdict(law_error, TOLERANCES["base_law"]) == "fail"
+        negative = [g for g in gains if g < 0.0]
+        # what a positive net flow of a port that applies its law comes from
+        cause = "sampled damper not passive" if filtered or abs(zoh) < abs(float(held.sum())) else \
+            "held-command staircase"
         if broken:
-            v = "fail"
+            v, cause = "fail", "unexplained"
             reason += f" The {what} does not apply its law: a wrong sign or gain of its damper."
-        elif _verdict(r_law, tol) == "fail" and (not filtered or r_law > FILTERED_LAW_FAIL):
-            v = "fail"
+        elif negative:
+            v, cause = "fail", "unexplained"
+            reason += f" The {what} law's damper gain is {negative[0]:.3g} < 0: a damper of the wrong sign."
+        elif _verdict(r_law, tol) == "fail" and not filtered:
+            v, cause = "fail", "unexplained"
             reason += f" The {what} law injects energy: its damper acts with the wrong sign or lags too much."
         elif _verdict(r_law, tol) == "fail" or (filtered and v == "fail"):
+            # The command is its law's (identity checked) with positive gains: what the flow shows is the
+            # filter's phase and the sampling, whatever the window (a 2 s run of the move shows 97 %, 6 s 6 %).
             v = "warn"
-            reason += (f" The law's damper acts through low-passes: a filtered, sampled damper is not passive "
-                       f"(docs/theory.md section 3b); a sign error would put in more than {100 * FILTERED_LAW_FAIL:.3g} %. The plant's "
-                       f"damping acts on the errors with {damping_J:.3g} J meanwhile; stability rests on the certificate.")
+            cause = "sampled damper not passive"
+            reason += (" The law's damper acts through low-passes on sampled velocity errors: a filtered, sampled "
+                       "damper is not passive (docs/theory.md section 3b); its command is its law's with positive "
+                       f"gains. The plant's damping acts on the errors with {damping_J:.3g} J meanwhile; stability "
+                       "rests on the certificate.")
         elif v != "pass":
             v = "warn"
             reason += (" The sampled port is not passive (docs/theory.md section 3, 3b: a sampled damper cannot be); the "
                        f"plant's damping acts on the errors with {damping_J:.3g} J meanwhile.")
-    elif v == "fail":
+        return _named(Check(cid, "outer", item, v, ratio, tol, reason, details), cause)
+    if released:
+        if v == "pass":
+            return _named(Check(cid, "outer", item, v, ratio, tol, reason, details), "released tip values")
+        v = "warn"
+        reason += (" The port is a free tip: the controller releases its required wrench (F_rT = 0), the required "
+                   "field's own tip wrench on the plant's mesh is not zero, and the flow is theirs.")
+        return _named(Check(cid, "outer", item, v, ratio, tol, reason, details), "released tip values")
+    if v == "fail":
         reason += f" The {what} injects energy: its required wrench law has the wrong sign."
-    return Check(cid, "outer", item, v, ratio, tol, reason, details)
+    return _named(Check(cid, "outer", item, v, ratio, tol, reason, details), "unexplained")
 
 
 def evaluate_graph(f: Any) -> tuple[list[Check], dict[str, np.ndarray], dict[str, float]]:
@@ -478,12 +555,15 @@ def evaluate_graph(f: Any) -> tuple[list[Check], dict[str, np.ndarray], dict[str
                                           "required values"}[cause] + f" ({100 * rel[cause]:.3g} %)."
         reason += (" -s (the plant's modal damping acting on the error, the subsystem's mass share) is the remainder "
                    "of the exact energy balance.")
+        budget_cause = {"interior": "spatial discretization", "truncation": "truncated plant",
+                        "time_discretization": "unexplained"}[cause]
         checks.append(Check(f"budget.{name}", "budget", name, v, b, TOLERANCES["budget"], reason,
                             {"explained_" + k: val for k, val in rel.items()}
                             | {"abs_J": float(np.abs(res).max()), "nu_max_J": float(nu.max()),
                                "rel_physical": float(np.abs(res).max()) / physical, "power_scale_J": scale,
                                "int_p_B_J": float(WB.sum()), "int_p_T_J": float(WT.sum()),
-                               "int_minus_s_J": float(neg_s.sum())}))
+                               "int_minus_s_J": float(neg_s.sum()), "scale_J": scale}))
+        _named(checks[-1], budget_cause)
         series[f"nu.{name}"] = nu
         series[f"budget.{name}.residual"] = res
         series[f"budget.{name}.rhs"] = _cum(rhs)
@@ -513,7 +593,9 @@ def evaluate_graph(f: Any) -> tuple[list[Check], dict[str, np.ndarray], dict[str
         checks.append(Check(cid, "cut", cid[4:], v, err, TOLERANCES["joint_law"], reason,
                             {"flow_scale_W": flow, "max_abs_error_W": float(np.abs(dp - law).max()),
                              "moment_physics_vs_tau_Nm": float(np.abs(j["m_physics"] - j["tau"]).max()),
-                             "qd_r_jets_vs_law_rad_s": jet, "qd_r_max_rad_s": float(np.abs(j["qd_r"]).max())}))
+                             "qd_r_jets_vs_law_rad_s": jet, "qd_r_max_rad_s": float(np.abs(j["qd_r"]).max()),
+                             "scale_J": float(np.sum(np.abs(p[j["T"]]) + np.abs(p[j["B"]])) * h)}))
+        _named(checks[-1], "unexplained")  # a joint whose torque is not its law's
         c = dp[:-1] * h  # energy the joint puts into the nu's per interval (left samples)
         gross = float(np.abs(c).sum())
         net = float(c.sum())
@@ -521,16 +603,19 @@ def evaluate_graph(f: Any) -> tuple[list[Check], dict[str, np.ndarray], dict[str
         ratio = net / gross if gross > 1e-300 else 0.0
         rise = float((cum - np.minimum.accumulate(cum)).max() / gross) if gross > 1e-300 else 0.0
         v = _verdict(ratio, TOLERANCES["joint"])
+        jcause = "unexplained"
         int_ideal = float(ideal[:-1].sum() * h)
         reason = (f"p_B2 - p_T1 puts {net:.3g} J into the nu's = {100 * ratio:.3g} % of its gross flow {gross:.3g} J "
                   f"(largest transient injection {100 * rise:.3g} %); the ideal -k_q (qd_r - qd)^2 would be "
                   f"{int_ideal:.3g} J.")
         if v != "pass":
-            if not law_ok:
+            if not law_ok or j["k_q"] < 0.0:
                 v = "fail"
-                reason += " The flow is not the law's term (see the cut across the joint): the joint injects energy."
+                reason += (" The flow is not the law's term (see the cut across the joint): the joint injects energy."
+                           if not law_ok else f" The law's gain k_q = {j['k_q']:.3g} < 0: a damper of the wrong sign.")
             elif j["filtered"]:
                 v = "warn"
+                jcause = "sampled damper not passive"
                 reason += (f" The flow is the law's own term, but e_q is the velocity error through the damper's "
                            f"{j['order']} low-passes: above their cutoff its phase turns the product's sign (a filtered, "
                            "sampled damper cannot be passive: docs/theory.md section 3b); the closed loop's stability rests on the "
@@ -541,7 +626,9 @@ def evaluate_graph(f: Any) -> tuple[list[Check], dict[str, np.ndarray], dict[str
         jscale[name] = gross
         checks.append(Check(f"joint.{name}.dissipation", "joint", name, v, ratio, TOLERANCES["joint"], reason,
                             {"net_J": net, "gross_J": gross, "max_transient_injection_rel": rise,
-                             "ideal_J": int_ideal}))
+                             "ideal_J": int_ideal, "scale_J": gross,
+                             "phases": _phases(c, f.t[:-1], f.info.get("move_end"))}))
+        _named(checks[-1], jcause)
         series[f"p.joint.{name}"] = dp
         series[f"p.joint.{name}.law"] = law
 
@@ -578,7 +665,9 @@ def evaluate_graph(f: Any) -> tuple[list[Check], dict[str, np.ndarray], dict[str
         if cut["down_type"] == "revolute_joint":
             reason += (" The joint's side uses the law's qd_r, the link's field the rate of its q_r jets (filtered): "
                        f"they differ by {100 * verr[1]:.3g} % of the required slope rate.")
+        ccause = "spatial discretization" if f.info.get("propagation") == "marching" else "unexplained"
         if v != "pass" and wr > 0.5:
+            ccause = "unexplained"
             reason += (f" The {up} side's required {comp} is not the {dn} side's: a wrong required wrench in the "
                        "controller (sign or gain) at this port.")
         elif v != "pass" and cut["down_type"] == "end_effector" and f.info.get("propagation") == "series":
@@ -586,6 +675,7 @@ def evaluate_graph(f: Any) -> tuple[list[Check], dict[str, np.ndarray], dict[str
             # (f_c), the end effector's (47)-(50) are the unfiltered ones. tests/analysis/test_audit_graph.py
             # shows the mismatch shrink as jet_cutoff rises.
             v = "warn"
+            ccause = "jet filter"
             reason += (" Cause: the jet filter: the series field takes the tip's required velocity and wrench "
                        f"through the jet filter (cutoff {f.info.get('jet_cutoff', 0.0):g} Hz), the end "
                        "effector's (47)-(50) are unfiltered; a higher jet_cutoff shrinks it.")
@@ -593,7 +683,9 @@ def evaluate_graph(f: Any) -> tuple[list[Check], dict[str, np.ndarray], dict[str
                             reason, {"wrench_rel_f": errs[0], "wrench_rel_m": errs[1], "velocity_rel": verr,
                                      "power_rel": pw, "abs_J": float(np.abs(dW).max()),
                                      "rel_physical": float(np.abs(dW).max()) / physical,
-                                     "int_p_up_J": float(W[up].sum()), "int_p_down_J": float(W[dn].sum())}))
+                                     "int_p_up_J": float(W[up].sum()), "int_p_down_J": float(W[dn].sum()),
+                                     "scale_J": scale}))
+        _named(checks[-1], ccause)
         for key in (up, dn):
             series[f"p.{key}"] = p[key]
             series[f"W.{key}"] = _cum(W[key])
@@ -620,7 +712,9 @@ def evaluate_graph(f: Any) -> tuple[list[Check], dict[str, np.ndarray], dict[str
         checks.append(_outer_check(f"outer.{o['port']}", o["port"], o["what"], c, held, TOLERANCES["outer"], damping_J,
                                    filtered=bool(o.get("filtered")),
                                    law_error=(o["max_law_error"] / max(o["max_law_magnitude"], 1e-300)
-                                              if "max_law_error" in o else None)))
+                                              if "max_law_error" in o else None),
+                                   gains=o.get("gains", ()), released="free tip" in o["what"]))
+        checks[-1].details["phases"] = _phases(c, f.t[:-1], f.info.get("move_end"))
         series[f"p.{o['port']}"] = p[o["port"]]
         series[f"W.{o['port']}"] = _cum(W[o["port"]])
 
@@ -641,28 +735,48 @@ def evaluate_graph(f: Any) -> tuple[list[Check], dict[str, np.ndarray], dict[str
         reason += (f" The outer ports put in {outer_in.max():.3g} J at most, the joints {joints_in.max():.3g} J, the "
                    f"plant's damping acting on the errors {damp_in.max():.3g} J; beyond them sum nu rises "
                    f"{100 * unexplained:.3g} %.")
+        gcause = "unexplained"
         if _verdict(unexplained, TOLERANCES["global"]) == "pass":
             v = "warn"
+            # the port that puts the most energy in names the cause (its own verdict may be a pass)
+            ports_ = [c for c in checks if c.kind in ("outer", "joint") and c.details.get("net_J", 0.0) > 0.0]
+            worst = max(ports_, key=lambda c: c.details["net_J"], default=None)
+            gcause = worst.details.get("mechanism", "unexplained") if worst is not None else "unexplained"
+            if worst is not None:
+                reason += f" The largest injection is at {worst.item} ({worst.details['net_J']:.3g} J)."
             reason += (" The rise comes from the non-passive sampled ports (see outer and joint), not from an interior "
                        "cut: the argument's interior holds, its outer ports are not passive (stability rests on "
                        "the certificate).")
         else:
             v = "fail"
             reason += " Not explained by the ports: an interior inconsistency."
-    checks.append(Check("global.nu", "global", "robot", v, rise, TOLERANCES["global"], reason,
-                        {"nu_start_J": float(nu_tot[0]), "nu_max_J": float(nu_tot.max()), "nu_end_J": float(nu_tot[-1]),
-                         "outer_max_in_J": float(outer_in.max()), "joints_max_in_J": float(joints_in.max()),
-                         "unexplained_rise_rel": unexplained}))
+    checks.append(_named(Check("global.nu", "global", "robot", v, rise, TOLERANCES["global"], reason,
+                               {"nu_start_J": float(nu_tot[0]), "nu_max_J": float(nu_tot.max()),
+                                "nu_end_J": float(nu_tot[-1]), "outer_max_in_J": float(outer_in.max()),
+                                "joints_max_in_J": float(joints_in.max()), "unexplained_rise_rel": unexplained,
+                                "scale_J": scale}), gcause if v != "pass" else "unexplained"))
     numbers |= {"power_scale_J": scale, "nu_max_J": float(nu_tot.max()), "nu_end_J": float(nu_tot[-1])}
     series["nu.total"] = nu_tot
     series["_layout"] = {"cuts": [(c["id"], c["up"], c["down"]) for c in f.cuts],
                          "budgets": [s_["name"] for s_ in f.subsystems], "joints": [j["name"] for j in f.joints],
                          "outer": [o["port"] for o in f.outer]}
-    # per-sample powers have n samples; energies n (cumulated): pad powers for plotting
-    for k in list(series):
-        if k.startswith("p.") and isinstance(series[k], np.ndarray) and series[k].size == f.t.size:
-            series[k] = series[k]
+    _noise_floor(checks, scale)
     return checks, series, numbers
+
+
+def _noise_floor(checks: list[Check], run_scale: float) -> None:
+    """A check whose own scale (the gross flow through its port or budget) is below :data:`NOISE_FLOOR` of
+    the run's power scale compares round-off with round-off: it passes, saying so."""
+    floor = NOISE_FLOOR * run_scale
+    for c in checks:
+        sc = c.details.get("scale_J")
+        if c.verdict != "pass" and sc is not None and sc < floor:
+            c.reason += (f" Its flows ({sc:.3g} J gross) are below the run's noise floor ({NOISE_FLOOR:g} of its "
+                         f"power scale {run_scale:.3g} J): round-off, not a verdict.")
+            c.details["was"] = c.verdict
+            c.verdict = "pass"
+            c.cause = "round-off"
+            c.details["remedy"] = CAUSES["round-off"]
 
 
 # ----------------------------------------------------------------------------------------- saved runs

@@ -210,12 +210,13 @@ class GraphRecorder:
     block buffer; every ``block`` steps the solver's rows of the block come from one product with the probed
     :class:`RowMap`, and :func:`compute_graph_flows` turns the block into flows that are appended to the
     run's (a few numbers per port and step). ``finish`` audits the last block and returns the run's flows.
+    ``block`` (steps) defaults to 1e5 / the plant's modes, between 250 and 1000.
 
     Blocks overlap by the sample the centred time differences need on either side: the flows are those of
     one whole-run computation, block boundaries or not.
     """
 
-    def __init__(self, model: Any, plant: Any, controller: Any, duration: float, block: int = 1000,
+    def __init__(self, model: Any, plant: Any, controller: Any, duration: float, block: int | None = None,
                  progress: Any = None) -> None:
         self.src = _source(controller)
         self.model, self.controller, self.plant = model, controller, plant
@@ -224,7 +225,8 @@ class GraphRecorder:
         self.n_total = int(np.floor(duration / self.dt + 1e-9)) + 1
         self.map = RowMap(self.src, len(plant.sensor_names))
         self.m = 1  # samples a block needs beyond its ends (centred differences)
-        self.block = int(block)
+        # a block's arrays are about 40 x its steps x the plant's modes numbers: a few MB
+        self.block = int(block) if block else max(250, min(1000, int(1e5 / max(plant.n_modes, 1))))
         cap = self.block + 2 * self.m + 16
         self._X = np.zeros((cap, plant.n_state))
         self._U = np.zeros((cap, len(plant.input_names)))
@@ -420,6 +422,7 @@ class _Quad:
         # moments of qd: int tau^k qd = h^k q1 - [k = 0] q0 - k int tau^(k-1) q
         self.Dm = [self.dq] + [h**k * self.q1 - k * self.Qm[k - 1] for k in range(1, nI)]
         self.D0, self.D1, self.D2 = self.Dm[0], self.Dm[1], self.Dm[2]
+        self.Qs, self.Ds = np.stack(self.Qm, axis=1), np.stack(self.Dm, axis=1)  # (n - 1, 4, n_modes)
         self.qm = q0 * mid[:, 0, 0] + qd0 * mid[:, 0, 1] + b0 * mid[:, 0, 2]
         self.qdm = q0 * mid[:, 1, 0] + qd0 * mid[:, 1, 1] + b0 * mid[:, 1, 2]
         self.q, self.qd, self.u = q, qd, u
@@ -464,25 +467,20 @@ class _Quad:
 
     def ss(self, A: Array, G: Array) -> Array:
         a, g = self.lin(A), self.lin(G)
-        h = self.h
-        out = np.zeros(a.shape[0])
-        for i in range(a.shape[1]):
-            for j in range(g.shape[1]):
-                out += h ** (i + j + 1) / (i + j + 1) * np.sum(a[:, i] * g[:, j], axis=1)
-        return out
+        i, j = np.arange(a.shape[1])[:, None], np.arange(g.shape[1])[None, :]
+        H = self.h ** (i + j + 1) / (i + j + 1)  # int_0^h tau^(i + j)
+        return np.einsum("nid,njd,ij->n", a, g, H, optimize=True)
 
     def sp(self, A: Array, Lq: Array | None = None, Lqd: Array | None = None, Lu: Array | None = None) -> Array:
         a = self.lin(A)
-        h = self.h
+        K = a.shape[1]
         out = np.zeros(a.shape[0])
-        for k in range(a.shape[1]):
-            ck = a[:, k]
-            if Lq is not None:
-                out += np.sum(ck * (self.Qm[k] @ Lq.T), axis=1)
-            if Lqd is not None:
-                out += np.sum(ck * (self.Dm[k] @ Lqd.T), axis=1)
-            if Lu is not None:
-                out += h ** (k + 1) / (k + 1) * np.sum(ck * (self.u[:-1] @ Lu.T), axis=1)
+        for L, S in ((Lq, self.Qs), (Lqd, self.Ds)):
+            if L is not None:  # int tau^k (L x) for k < K, one product for every k
+                out += np.einsum("nkd,nkd->n", a, S[:, :K] @ L.T)
+        if Lu is not None:
+            k = np.arange(K)
+            out += np.einsum("nkd,k,nd->n", a, self.h ** (k + 1) / (k + 1), self.u[:-1] @ Lu.T)
         return out
 
     def _val(self, L: tuple[Any, Any, Any], q: Array, qd: Array, u: Array) -> Array:
@@ -688,8 +686,10 @@ def compute_graph_flows(model: Any, plant: Any, controller: Any, data: GraphData
     views: dict[str, View] = {}  # "sub.port" -> that subsystem's view
     phys: dict[str, Port] = {}  # "sub.B" -> actual base wrench from the physics of what lies downstream
     own: dict[str, dict[str, Any]] = {}  # per link / body: its budget pieces
+    traj = getattr(src, "trajectory", None)
+    move_end = (float(getattr(traj, "start", 0.0)) + float(traj.duration)) if getattr(traj, "duration", None) else None
     info: dict[str, Any] = {"n_modes_plant": nm, "n_modes_mesh": int(asm.M.shape[0]), "propagation": src.method,
-                            "series_order": src.K, "jet_cutoff": src.cutoff}
+                            "series_order": src.K, "jet_cutoff": src.cutoff, "move_end": move_end}
 
     # ---- flexible links: the required field on the plant's nodes, one Hermite discretization
     for mesh in asm.links:
@@ -889,6 +889,7 @@ def compute_graph_flows(model: Any, plant: Any, controller: Any, data: GraphData
     law_mag = float(np.abs(applied[:, mask]).max()) if mask.any() else 0.0
     outer.append({"port": bname, "sign": 1.0, "what": f"base actuator ({base_sub.params.actuation})",
                   "held": f"{bname}.held", "filtered": src.base_pole is not None,
+                  "gains": tuple(float(g) for g, m_ in zip((src.k_fB, src.k_mB), mask) if m_),
                   "max_law_error": law_err, "max_law_magnitude": law_mag})
     outer.append({"port": f"{ee.name}.B", "sign": -1.0, "what": "end effector (49)-(50)", "end_effector": ee.name,
                   "params": src.tip, "velocity_error": Vr_tip - vdm, "Fr": views[f"{ee.name}.B"].Fr,
