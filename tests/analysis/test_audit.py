@@ -188,3 +188,59 @@ def test_integral_term_with_the_wrong_sign_fails_the_end_effector_budget(monkeyp
     r = audit(model, T, controller=build_controller(model, compiled=False), mesh_study=False)
     assert r.check("budget.tip").verdict == "fail", r.check("budget.tip").reason
     assert r.check("budget.link").verdict == "pass"
+
+
+MARCH = {**CONVERGED_MARCH, "controller": {**CONVERGED_MARCH["controller"], "propagation": "marching"}}
+
+
+def test_mutated_base_laws_fail_at_the_base_port_with_the_march():
+    """The graph audit on the march (system1_robust's robot with the paper's propagation on the converged damped
+    plant): a flipped base damper fails the base port (its law puts energy in), a wrong sign of m_Br the base
+    cut (the base's required moment is not the link's), each at the place responsible and worst there."""
+    model = vdcgraph.load_robot("system1_robust").with_overrides(**MARCH)
+    r = audit(model, T, controller=_flipped_damper(model), mesh_study=False)
+    c = r.check("outer.base.T")
+    assert c.verdict == "fail" and c.details["law_ratio"] > 0.5, c.reason
+    assert r.check("cut.base.T->link.B").verdict != "fail"
+    r = audit(model, T, controller=_wrong_sign_mBr(model), mesh_study=False)
+    c = r.check("cut.base.T->link.B")
+    assert c.verdict == "fail" and c.details["wrench_rel_m"] > 1.0 and "required m" in c.reason
+    good = audit(model, T, mesh_study=False).check("cut.base.T->link.B")
+    assert good.details["wrench_rel_m"] < 0.05  # the right law: the march's O(dx), not a sign
+
+
+@pytest.mark.parametrize("T_run", [2.0, 6.0, 60.0])
+def test_system2_robust_verdicts_do_not_flip_with_the_run_length(T_run):
+    """2 s (part of the move), 6 s and 60 s runs of system2_robust: the same verdict for every check, and
+    every warn names a cause from the list (none unexplained)."""
+    from vdcgraph.analysis.audit import CAUSES
+
+    r = audit(vdcgraph.load_robot("system2_robust"), T_run, mesh_study=False)
+    assert r.verdict == "warn"
+    got = {c.id: c.verdict for c in r.checks}
+    assert got["cut.link.T->tip.B"] == "warn" and r.check("cut.link.T->tip.B").cause == "jet filter"
+    assert got["outer.base.T"] == "warn" and r.check("outer.base.T").cause == "sampled damper not passive"
+    assert got["global.nu"] == "warn"
+    for c in r.checks:
+        if c.id not in ("cut.link.T->tip.B", "outer.base.T", "global.nu"):
+            assert c.verdict == "pass", (c.id, c.reason)
+        if c.verdict != "pass":
+            assert c.cause in CAUSES and c.cause != "unexplained", (c.id, c.reason)
+    phases = r.check("outer.base.T").details["phases"]
+    assert "move" in phases and ("settle" in phases) == (T_run > 5.0)
+
+
+def test_system2_robust_warns_have_the_causes_they_name():
+    """Each cause system2_robust's warns name, shown by changing what it names: the tip cut's mismatch
+    shrinks as the jet filter's cutoff rises (jet filter); the base port's held-command staircase (ZOH) energy
+    halves with dT, while its law's own flow stays the same share of its gross flow whatever dT (the low-passed
+    damper's phase: sampled damper not passive), with the command its law's to round-off."""
+    m = vdcgraph.load_robot("system2_robust")
+    base = audit(m, T, mesh_study=False)
+    jet = audit(m.with_overrides(controller={"jet_cutoff": 20.0}), T, mesh_study=False)
+    assert jet.check("cut.link.T->tip.B").value < 0.35 * base.check("cut.link.T->tip.B").value
+    fine = audit(m.with_overrides(simulation={"dt": 5e-4}), T, mesh_study=False)
+    a, b = base.check("outer.base.T").details, fine.check("outer.base.T").details
+    assert abs(b["zoh_J"]) < 0.6 * abs(a["zoh_J"])
+    assert b["law_ratio"] == pytest.approx(a["law_ratio"], rel=0.1) and a["law_ratio"] > 0.02
+    assert a["law_identity_error"] < 1e-6

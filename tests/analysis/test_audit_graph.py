@@ -116,7 +116,9 @@ def test_spacecraft_body_and_free_appendage():
     for cid in ("budget.hub", "budget.left", "budget.right", "cut.base.T->hub.B", "cut.hub.L->left.B",
                 "cut.hub.R->right.B"):
         assert r.check(cid).verdict == "pass", r.check(cid).reason
-    assert r.check("outer.left.T").verdict != "fail"  # the released free tip
+    left = r.check("outer.left.T")  # the released free tip: never a "wrong sign", its cause is named
+    assert left.verdict != "fail" and left.details["mechanism"] == "released tip values"
+    assert all(c.cause != "unexplained" for c in r.checks if c.verdict != "pass"), r.text()
 
 
 def test_graph_end_effector_budget_holds_the_integral_terms():
@@ -164,3 +166,152 @@ def test_tip_cut_mismatch_is_the_jet_filter():
     hi = audit(_system2_halves(20.0), 3.0, mesh_study=False).check("cut.half2.T->tip.B")
     assert lo.verdict == "warn" and "jet filter" in lo.reason, lo.reason
     assert hi.value < 0.5 * lo.value, (hi.value, lo.value)
+
+
+# ------------------------------------------------------------------------------------- issue 16
+
+CHAIN3 = """
+schema_version: 1
+name: chain3
+description: "three flexible links and two actuated joints on a free-floating base (audit tests)"
+subsystems:
+  base: {type: base, actuation: free, k_fB: 1.0, k_mB: 0.5}
+  link1: {type: flexible_link, rho: 0.95, EI: 500, length: 0.5, sections: 25, k_v: 0}
+  joint1:
+    type: revolute_joint
+    k_q: 0.1
+    lambda_q: 0.1
+    damper: {type: filtered, order: 4, cutoff: 10.0}
+  link2: {type: flexible_link, rho: 0.95, EI: 500, length: 0.5, sections: 25, k_v: 0}
+  joint2:
+    type: revolute_joint
+    k_q: 0.1
+    lambda_q: 0.1
+    damper: {type: filtered, order: 4, cutoff: 10.0}
+  link3: {type: flexible_link, rho: 0.95, EI: 500, length: 0.5, sections: 25, k_v: 0}
+  tip: {type: end_effector, lambda_f: 0.1, lambda_m: 0.1}
+connections:
+  - [base.T, link1.B]
+  - [link1.T, joint1.B]
+  - [joint1.T, link2.B]
+  - [link2.T, joint2.B]
+  - [joint2.T, link3.B]
+  - [link3.T, tip.B]
+task:
+  end_effector: tip
+  trajectory: {type: rest_to_rest, distance: 0.1, duration: 2.0, start: 0.0}
+controller:
+  type: vdc
+  propagation: series
+  series_order: 2
+  jet_cutoff: 5.0
+  base_force_law: velocity
+  base_damper: {type: filtered, order: 4, cutoff: 10.0}
+plant: {elements: 8, flexible_modes: all, zeta: 0.002}
+simulation: {dt: 1e-3, duration: 3.0}
+"""
+
+MARCH = {"plant": {"zeta": 0.01}, "controller": {"propagation": "marching", "tip_lowpass": {"order": 4, "cutoff": 5.0}}}
+
+
+def _chain3(**overrides):
+    from vdcgraph.description import load_robot_text
+
+    m = load_robot_text(CHAIN3, "chain3.yaml")
+    return m.with_overrides(**overrides) if overrides else m
+
+
+class _OneJointInjects(GraphVDC):
+    """The second joint's law with the sign of its k_q term flipped: tau_2 = tau_r2 - k_q e_q2."""
+
+    which = 1
+
+    def step(self, s, meas, ref, u, log=None):
+        log = np.zeros(len(self.log_names)) if log is None else log
+        super().step(s, meas, ref, u, log)
+        n_base = len(u) - len(self.joints)
+        i = self.which
+        tau_r, tau = log[10 + 4 * i + 2], log[10 + 4 * i + 3]
+        u[n_base + i] = 2.0 * tau_r - tau
+        log[10 + 4 * i + 3] = u[n_base + i]
+
+
+def _mutant(model, cls):
+    ctrl = build_controller(model, compiled=False)
+    m = cls(**{f: getattr(ctrl, f) for f in ctrl.__dataclass_fields__ if f != "blocks"})
+    return compile_linear(m, n_meas=m.n_meas, n_u=len(m.input_names), n_log=len(m.log_names))
+
+
+@pytest.mark.parametrize("propagation", ["series", "marching"])
+def test_wrong_sign_on_one_of_two_joints_fails_at_that_joint(propagation):
+    """A chain of three links and two joints: the law of joint2 with the wrong sign fails at joint2's cut
+    and dissipation, and nowhere at joint1, for both propagations."""
+    model = _chain3(**(MARCH if propagation == "marching" else {}))
+    good = audit(model, 2.0, mesh_study=False)
+    assert good.check("cut.link1.T->joint1->link2.B").verdict == "pass"
+    assert good.check("cut.link2.T->joint2->link3.B").verdict == "pass"
+    r = audit(model, 2.0, controller=_mutant(model, _OneJointInjects))
+    bad = r.check("cut.link2.T->joint2->link3.B")
+    assert bad.verdict == "fail" and "not tau_r + k_q e_q" in bad.reason, bad.reason
+    assert r.check("joint.joint2.dissipation").verdict == "fail"
+    assert r.check("cut.link1.T->joint1->link2.B").verdict == "pass"
+    assert r.check("joint.joint1.dissipation").verdict != "fail"
+
+
+@pytest.mark.parametrize("block", [97, 400])
+def test_streaming_blocks_give_the_whole_run_audit(block, monkeypatch):
+    """The audit streams the run in blocks; the checks do not depend on where the blocks end (to round-off
+    of each check's own scale), for both propagations."""
+    import vdcgraph.analysis.audit_graph as ag
+
+    for model in (_chain3(), _chain3(**MARCH)):
+        one = audit(model, 1.5, mesh_study=False)  # 1501 steps: blocks of 1000 and the rest
+        orig = ag.GraphRecorder.__init__
+        monkeypatch.setattr(ag.GraphRecorder, "__init__", lambda self, *a, **k: orig(self, *a, **{**k, "block": block}))
+        many = audit(model, 1.5, mesh_study=False)
+        monkeypatch.undo()
+        for a, b in zip(one.checks, many.checks, strict=True):
+            assert (a.id, a.verdict) == (b.id, b.verdict)
+            assert b.value == pytest.approx(a.value, rel=1e-6, abs=1e-9), a.id
+
+
+@pytest.mark.parametrize("propagation", ["series", "marching"])
+def test_live_flows_equal_the_audit_series(propagation):
+    """The live view's flows (audit_live.SampledFlows at every 50th step, as the Rerun logger drives it)
+    equal the audit's series at the same steps to 1e-9 of the run's peak flow (p) or stored energy (nu)
+    (issue 12)."""
+    from vdcgraph.analysis.audit_live import SampledFlows
+    from vdcgraph.plant import build_plant
+
+    model = _chain3(**(MARCH if propagation == "marching" else {}))
+    T = 1.0
+    rep = audit(model, T, mesh_study=False)
+    P, C = build_plant(model), vdcgraph.control.build(model)
+    sf = SampledFlows(model, P, C, C.reference(np.arange(int(T / model.simulation.dt) + 1) * model.simulation.dt), 50)
+    got: dict[str, list] = {}
+    steps = []
+
+    class Obs:
+        def bind(self, run):
+            self.run = run
+
+        def __call__(self, k, x, s, y, u):
+            if sf.wants(k):
+                sf.record(k, x, s, u)
+            if k % 200 == 199:
+                ks, vals = sf.compute(k + 1, self.run.series)
+                steps.extend(ks)
+                for n_, v in vals.items():
+                    got.setdefault(n_, []).extend(v)
+
+    vdcgraph.simulate(model, duration=T, plant=P, controller=C, observer=Obs())
+    steps = np.asarray(steps)
+    assert steps.size >= 10
+    names = [n_ for n_ in got if n_ in rep.series]
+    assert {"p.base.T", "p.joint1.B", "p.link3.T", "nu.link2"} <= set(names)
+    scale = {kind: max(np.abs(np.asarray(rep.series[n_])).max() for n_ in names if n_.startswith(kind))
+             for kind in ("p.", "nu.")}
+    assert scale["p."] > 0 and scale["nu."] > 0
+    for n_ in names:
+        want = np.asarray(rep.series[n_])[steps - 1]  # the audit's samples start at step 1
+        assert np.abs(np.asarray(got[n_]) - want).max() <= 1e-9 * scale[n_[: n_.index(".") + 1]], n_

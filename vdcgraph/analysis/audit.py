@@ -56,8 +56,9 @@ TOLERANCES: dict[str, dict[str, float]] = {
     "outer": {"pass": 0.02, "warn": 0.25},
     # max rise of sum nu beyond what the budget residual allows / power scale
     "global": {"pass": 0.02, "warn": 0.25},
-    # joint law identity: max_k |(p_B2 - p_T1) - (-k_q e_q (qd_r - qd))| / max_k (|p_B2| + |p_T1|)
-    "joint_law": {"pass": 1e-9, "warn": 1e-6},
+    # joint law identity: max_k |(p_B2 - p_T1) - (-k_q e_q (qd_r - qd))| / max_k (|p_B2| + |p_T1|). A wrong sign
+    # or gain is of order 1; the series meets it to 1e-14, the compiled march to about 4e-8 (its round-off).
+    "joint_law": {"pass": 1e-6, "warn": 1e-2},
     # base law identity: max_k |(F - F_r) - k e| / max_k |F - F_r| (e recomputed from the measurements). A wrong
     # sign or gain is of order 1; the compiled march amplifies its round-off to about 1e-5 (paper_system1).
     "base_law": {"pass": 1e-6, "warn": 1e-2},

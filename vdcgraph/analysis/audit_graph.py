@@ -189,7 +189,10 @@ class RowMap:
     def rows(self, Z: Array) -> tuple[Array, dict[str, Array], Array]:
         """``Z`` (n, inputs) -> (reps, tips, qr) of the n steps."""
         n, J = Z.shape[0], self.J
-        out = Z @ self.M.T + self.c0 if self.M is not None else np.array([self._call(z) for z in Z])
+        # one product per step (not one for the block): a step's rows do not depend on the block it is in,
+        # to the last bit (the march's second differences in time amplify round-off by 1 / dT^2)
+        out = np.array([self.M @ z for z in Z]) + self.c0 if self.M is not None else \
+            np.array([self._call(z) for z in Z])
         reps = np.full((n, len(self.src.nodes), 4, J), np.nan)
         i = 0
         for k in self.with_rows:
@@ -925,6 +928,8 @@ def compute_graph_flows(model: Any, plant: Any, controller: Any, data: GraphData
         subsystems.append(entry)
 
     joints = []
+    # the q_r rows' rate: their jet's derivative 1 (series), the centred difference of the values (march)
+    qr_rate = np.gradient(data.qr[..., 0], h, axis=0) if march else data.qr[..., 1]
     for nd in src.joints:
         ji = jinfo[nd.name]
         # The law's filtered velocity error, recomputed from the measured angle (not from the logged tau).
@@ -937,6 +942,6 @@ def compute_graph_flows(model: Any, plant: Any, controller: Any, data: GraphData
                        "filtered": nd.pole is not None, "order": nd.order,
                        "qd_r": ji["qd_r"], "qd": ji["qd"], "tau": L[f"{nd.name}.tau"][sl],
                        "tau_r": L[f"{nd.name}.tau_r"][sl], "m_physics": ji["m_physics"],
-                       "qd_r_jet": data.qr[sl, nd.j, 1]})
+                       "qd_r_jet": qr_rate[sl, nd.j]})
     return GraphFlows(t=data.t[sl], dt=h, nu=nu, W=W, p=p, ports=ports, cuts=cuts, subsystems=subsystems,
                       joints=joints, outer=outer, info=info)
