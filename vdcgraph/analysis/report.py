@@ -1,6 +1,8 @@
-"""Writing an audit: ``audit.json`` (every check, number and verdict), ``audit_series.csv`` (the time
-series behind them: port flows, their integrals, nu, budgets), ``report.md`` and a self-contained
-``report.html`` (figures embedded as base64 PNG). Matplotlib is imported here only, with the Agg backend."""
+"""Writing an audit: ``audit.json`` (every check, number, verdict and cause), on request
+``audit_series.npz`` (the time series behind them: port flows, their integrals, nu, budgets, compressed
+columns), ``report.md`` and a self-contained ``report.html`` (what each value means, what the verdicts
+mean, the causes and their remedies, the checks and figures worst first, as base64 PNG). Matplotlib is
+imported here only, with the Agg backend."""
 
 from __future__ import annotations
 
@@ -15,7 +17,7 @@ import numpy as np
 
 from vdcgraph.files import atomic_open, prepare_out_dir, write_atomic
 
-__all__ = ["STYLE", "png_bytes", "write_report"]
+__all__ = ["MEANING", "STYLE", "VERDICTS", "png_bytes", "write_report"]
 
 _BADGE = {"pass": "#2e7d32", "warn": "#ef6c00", "fail": "#c62828"}
 
@@ -112,8 +114,53 @@ def _graph_figures(s: dict[str, Any], t: Any, layout: dict[str, Any], png: Any, 
     return out
 
 
-def _rows(report: Any) -> list[tuple[str, str, str, str, str]]:
-    return [(c.id, c.kind, c.verdict, f"{c.value:.3g}", c.reason) for c in report.checks]
+_SEVERITY = {"fail": 0, "warn": 1, "pass": 2}
+
+#: What the value of each kind of check is (the number the tolerances apply to).
+MEANING: dict[str, str] = {
+    "cut": "both sides of a cut: the larger of the required-wrench mismatch (relative to the larger required or "
+           "actual wrench, per component) and the largest gap between the two sides' integrated virtual power "
+           "(relative to the power scale of the subsystems on either side). Across a joint: the law's identity "
+           "p_B2 - p_T1 = -k_q e_q (qd_r - qd), its largest error relative to the joint's flows.",
+    "budget": "per subsystem: the largest |nu(t) - nu(0) - int(-s + p_B - sum p_T)| relative to the subsystem's "
+              "power scale (the gross flows through its ports plus the swing of nu).",
+    "outer": "an outer port (actuated base, end effector, free tip): the net energy it puts into the nu's over the "
+             "run divided by its gross flow (<= 0: dissipative).",
+    "joint": "a joint's damper: the net energy the law's term puts into the nu's divided by its gross flow.",
+    "global": "sum of nu: its largest rise above nu(0) beyond what the budget and cut residuals allow, relative to "
+              "the run's power scale.",
+}
+
+VERDICTS = {"pass": "within the pass tolerance (or flows below the run's noise floor: round-off)",
+            "warn": "beyond the pass tolerance, with a named cause that the audit can show (see the causes): the "
+                    "argument holds up to that known effect",
+            "fail": "beyond the warn tolerance, or a law that is not applied as written (wrong sign or gain), or a "
+                    "residual the audit cannot attribute (cause: unexplained, to be investigated)"}
+
+
+def _ordered(report: Any) -> list[Any]:
+    """The checks, worst first (fail, warn, pass; within a verdict the largest value first)."""
+    return sorted(report.checks, key=lambda c: (_SEVERITY[c.verdict], -abs(c.value) if c.value == c.value else 0.0))
+
+
+def _rows(report: Any) -> list[tuple[str, str, str, str, str, str, str]]:
+    out = []
+    for c in _ordered(report):
+        scale = c.details.get("scale_J")
+        out.append((c.id, c.kind, c.verdict, f"{c.value:.3g}", "" if scale is None else f"{scale:.3g} J",
+                    c.cause or "", c.reason))
+    return out
+
+
+def _figure_of(check: Any) -> str:
+    """The report item (figure) that shows a check."""
+    if check.id.startswith("joint."):
+        return "joint." + check.item
+    if check.kind == "cut" and "->" in check.item and check.item.count("->") == 2:
+        return "joint." + check.item.split("->")[1]
+    if check.kind in ("outer", "global"):
+        return "outer"
+    return check.id
 
 
 def _write_series(series: dict[str, Any], path: Path) -> None:
@@ -141,25 +188,48 @@ def write_report(report: Any, out: Path, series: bool = False) -> Path:
             + (f", K = {meta['series_order']}" if "series_order" in meta else f", N = {meta.get('sections')}")
             + f"; plant zeta {meta.get('plant_zeta')}, modes {meta.get('plant_modes')}; "
               f"{meta.get('duration', 0):.4g} s at dT = {meta.get('dt')} s")
+    causes = data.get("causes", {})
     md = [f"# Power-flow audit: {report.robot}: **{report.verdict}**", "", head, "",
-          "| check | kind | verdict | value | reason |", "|---|---|---|---|---|"]
-    md += [f"| {a} | {b} | {c} | {d} | {e} |" for a, b, c, d, e in _rows(report)]
+          "Checks, worst first. value: the number the tolerances apply to (see below); scale: the gross flow "
+          "or energy it is relative to.", "",
+          "| check | kind | verdict | value | scale | cause | reason |", "|---|---|---|---|---|---|---|"]
+    md += [f"| {a} | {b} | {c} | {d} | {e} | {f_} | {g} |" for a, b, c, d, e, f_, g in _rows(report)]
+    md += ["", "## What the values mean", ""] + [f"- **{k}**: {v}" for k, v in MEANING.items()]
+    md += ["", "## Verdicts", ""] + [f"- **{k}**: {v}" for k, v in VERDICTS.items()]
+    md += ["", "## Causes (a warn or fail names one, with its remedy)", ""] + [f"- **{k}**: {v}" for k, v in causes.items()]
     md += ["", "Tolerances (pass / warn, relative): " + ", ".join(
-        f"{k} {v['pass']:g} / {v['warn']:g}" for k, v in data["tolerances"].items()), ""]
+        f"{k} {v['pass']:g} / {v['warn']:g}" for k, v in data["tolerances"].items())
+        + f"; noise floor {data.get('noise_floor', 0):g} of the run's power scale.", ""]
     md += ["Figures: see report.html.", ""]
     write_atomic(out / "report.md", "\n".join(md))
     figs = _figures(report)
+    rank: dict[str, tuple[int, float]] = {}
+    for c in report.checks:  # a figure ranks as the worst check it shows
+        key = (_SEVERITY[c.verdict], -abs(c.value) if c.value == c.value else 0.0)
+        item = _figure_of(c)
+        rank[item] = min(rank.get(item, (3, 0.0)), key)
+    figs.sort(key=lambda f_: rank.get(f_[0], (3, 0.0)))
     esc = html.escape
     rows = "".join(
         f"<tr><td>{esc(a)}</td><td>{esc(b)}</td><td style='color:#fff;background:{_BADGE[c]}'>{c}</td>"
-        f"<td>{esc(d)}</td><td>{esc(e)}</td></tr>" for a, b, c, d, e in _rows(report))
+        f"<td>{esc(d)}</td><td>{esc(e)}</td><td>{esc(f_)}</td><td>{esc(g)}</td></tr>"
+        for a, b, c, d, e, f_, g in _rows(report))
     body = "".join(f"<h2>{esc(title)}</h2><img alt='{esc(item)}' src='data:image/png;base64,{b64}'>"
                    for item, title, b64 in figs)
+    dl = lambda d: "<dl>" + "".join(f"<dt><b>{esc(k)}</b></dt><dd>{esc(v)}</dd>" for k, v in d.items()) + "</dl>"  # noqa: E731
     page = (f"<!DOCTYPE html><html><head><meta charset='utf-8'><title>audit {esc(report.robot)}</title>"
             f"<style>{STYLE}</style></head><body>"
             f"<h1>Power-flow audit: {esc(report.robot)}: <span style='color:{_BADGE[report.verdict]}'>"
             f"{report.verdict}</span></h1><p>{esc(head)}</p>"
-            f"<table><tr><th>check</th><th>kind</th><th>verdict</th><th>value</th><th>reason</th></tr>{rows}</table>"
-            f"{body}</body></html>")
+            "<p>Each check tests one piece of the VDC stability argument (every subsystem's d nu/dt = -s + p_B - "
+            "sum p_T, p = (V_r - V).(F_r - F); interior cuts cancel; outer ports dissipate; sum nu does not "
+            "increase). Worst first; value is the number the tolerances apply to, scale the gross flow or "
+            "energy it is relative to.</p>"
+            "<table><tr><th>check</th><th>kind</th><th>verdict</th><th>value</th><th>scale</th><th>cause</th>"
+            f"<th>reason</th></tr>{rows}</table>"
+            f"<h2>What the values mean</h2>{dl(MEANING)}<h2>Verdicts</h2>{dl(VERDICTS)}"
+            f"<h2>Causes</h2><p>A warn or fail names one, with its remedy; a warn is acceptable when its cause "
+            f"is one the audit can show (the remedy makes it shrink).</p>{dl(causes)}"
+            f"<h2>Figures (worst first)</h2>{body}</body></html>")
     write_atomic(out / "report.html", page)
     return out
