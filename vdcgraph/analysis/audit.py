@@ -739,12 +739,15 @@ def evaluate_graph(f: Any) -> tuple[list[Check], dict[str, np.ndarray], dict[str
         gcause = "unexplained"
         if _verdict(unexplained, TOLERANCES["global"]) == "pass":
             v = "warn"
-            # the port that puts the most energy in names the cause (its own verdict may be a pass)
-            ports_ = [c for c in checks if c.kind in ("outer", "joint") and c.details.get("net_J", 0.0) > 0.0]
-            worst = max(ports_, key=lambda c: c.details["net_J"], default=None)
+            # the port with the largest (transient) injection names the cause (its own verdict may be a pass)
+            def injection(c: Check) -> float:
+                return c.details.get("max_transient_injection_rel", 0.0) * c.details.get("gross_J", 0.0)
+
+            ports_ = [c for c in checks if c.kind in ("outer", "joint") and injection(c) > 0.0]
+            worst = max(ports_, key=injection, default=None)
             gcause = worst.details.get("mechanism", "unexplained") if worst is not None else "unexplained"
             if worst is not None:
-                reason += f" The largest injection is at {worst.item} ({worst.details['net_J']:.3g} J)."
+                reason += f" The largest injection is at {worst.item} ({injection(worst):.3g} J at its peak)."
             reason += (" The rise comes from the non-passive sampled ports (see outer and joint), not from an interior "
                        "cut: the argument's interior holds, its outer ports are not passive (stability rests on "
                        "the certificate).")

@@ -400,32 +400,42 @@ class _Quad:
         c, mid = const.c, const.mid
         bu = u @ b.T  # modal input of every sample's held command
         q0, qd0, b0 = q[:-1], qd[:-1], bu[:-1]
-        I = [q0 * c[j][:, 0] + qd0 * c[j][:, 1] + b0 * c[j][:, 2] for j in range(nI)]
-        # int tau^k q = sum_j C(k, j) h^(k-j) (-1)^j j! I^(j+1)   (Cauchy: I^(n) = int (h-tau)^(n-1)/(n-1)! q)
-        from math import comb, factorial
-
-        self.Qm = [sum(comb(k, j) * h ** (k - j) * (-1) ** j * factorial(j) * I[j] for j in range(k + 1))
-                   for k in range(nI)]
-        self.dq = q[1:] - q0
-        self.q1 = q[1:]
+        n1, nm = q0.shape
+        self.Qs = Qs = np.empty((nI, n1, nm))  # int tau^k q over each interval, k = 0 .. 3
         # Fast modes (omega h > 1): the expm's small integral entries lose their relative precision there;
         # use the mode's equation instead, omega^2 int tau^k q = beta h^(k+1)/(k+1) - int tau^k (q'' + 2 zeta omega q').
         fast = omega * h > 1.0
+        slow = ~fast
+        if slow.any():
+            # int tau^k q = sum_j C(k, j) h^(k-j) (-1)^j j! I^(j+1)   (Cauchy: I^(n) = int (h-tau)^(n-1)/(n-1)! q)
+            from math import comb, factorial
+
+            cs, q0s, qd0s, b0s = c[:, slow], q0[:, slow], qd0[:, slow], b0[:, slow]
+            I = [q0s * cs[j][:, 0] + qd0s * cs[j][:, 1] + b0s * cs[j][:, 2] for j in range(nI)]
+            for k in range(nI):
+                Qs[k][:, slow] = sum(comb(k, j) * h ** (k - j) * (-1) ** j * factorial(j) * I[j] for j in range(k + 1))
         if fast.any():
             w2 = omega[fast] ** 2
             zw = 2.0 * zeta[fast] * omega[fast]
             qa, qb, va, vb, bf = q0[:, fast], q[1:, fast], qd0[:, fast], qd[1:, fast], b0[:, fast]
-            D_prev = None
+            D_prev = Q_prev = None
             for k in range(nI):
-                D = h**k * qb - (qa if k == 0 else k * self.Qm[k - 1][:, fast])  # int tau^k q'
+                D = h**k * qb - (qa if k == 0 else k * Q_prev)  # int tau^k q'
                 Dpp = h**k * vb - (va if k == 0 else k * D_prev)  # int tau^k q''
-                self.Qm[k][:, fast] = (bf * h ** (k + 1) / (k + 1) - Dpp - zw * D) / w2
+                Q_prev = (bf * h ** (k + 1) / (k + 1) - Dpp - zw * D) / w2
+                Qs[k][:, fast] = Q_prev
                 D_prev = D
+        self.Qm = list(Qs)
         self.Q0, self.Q1, self.Q2 = self.Qm[0], self.Qm[1], self.Qm[2]
+        self.dq = q[1:] - q0
+        self.q1 = q[1:]
         # moments of qd: int tau^k qd = h^k q1 - [k = 0] q0 - k int tau^(k-1) q
-        self.Dm = [self.dq] + [h**k * self.q1 - k * self.Qm[k - 1] for k in range(1, nI)]
+        self.Ds = Ds = np.empty((nI, n1, nm))
+        Ds[0] = self.dq
+        for k in range(1, nI):
+            np.subtract(h**k * self.q1, k * Qs[k - 1], out=Ds[k])
+        self.Dm = list(Ds)
         self.D0, self.D1, self.D2 = self.Dm[0], self.Dm[1], self.Dm[2]
-        self.Qs, self.Ds = np.stack(self.Qm, axis=1), np.stack(self.Dm, axis=1)  # (n - 1, 4, n_modes)
         self.qm = q0 * mid[:, 0, 0] + qd0 * mid[:, 0, 1] + b0 * mid[:, 0, 2]
         self.qdm = q0 * mid[:, 1, 0] + qd0 * mid[:, 1, 1] + b0 * mid[:, 1, 2]
         self.q, self.qd, self.u = q, qd, u
@@ -474,13 +484,28 @@ class _Quad:
         H = self.h ** (i + j + 1) / (i + j + 1)  # int_0^h tau^(i + j)
         return np.einsum("nid,njd,ij->n", a, g, H, optimize=True)
 
+    def ss_parts(self, A: Array, G: Array) -> Array:
+        """:meth:`ss` per component ``(n - 1, d)``: sums of columns are the integrals of sub-products."""
+        a, g = self.lin(A), self.lin(G)
+        i, j = np.arange(a.shape[1])[:, None], np.arange(g.shape[1])[None, :]
+        return np.einsum("nid,njd,ij->nd", a, g, self.h ** (i + j + 1) / (i + j + 1), optimize=True)
+
+    def sp_qd_parts(self, A: Array, Lqd: Array) -> Array:
+        """:meth:`sp` on the rates only, per component ``(n - 1, d)``."""
+        a = self.lin(A)
+        K, n1 = a.shape[1], a.shape[0]
+        Y = (self.Ds[:K].reshape(K * n1, -1) @ Lqd.T).reshape(K, n1, -1)
+        return np.einsum("nkd,knd->nd", a, Y)
+
     def sp(self, A: Array, Lq: Array | None = None, Lqd: Array | None = None, Lu: Array | None = None) -> Array:
         a = self.lin(A)
         K = a.shape[1]
         out = np.zeros(a.shape[0])
+        n1 = a.shape[0]
         for L, S in ((Lq, self.Qs), (Lqd, self.Ds)):
             if L is not None:  # int tau^k (L x) for k < K, one product for every k
-                out += np.einsum("nkd,nkd->n", a, S[:, :K] @ L.T)
+                Y = (S[:K].reshape(K * n1, -1) @ L.T).reshape(K, n1, -1)
+                out += np.einsum("nkd,knd->n", a, Y)
         if Lu is not None:
             k = np.arange(K)
             out += np.einsum("nkd,k,nd->n", a, self.h ** (k + 1) / (k + 1), self.u[:-1] @ Lu.T)
@@ -744,11 +769,12 @@ def compute_graph_flows(model: Any, plant: Any, controller: Any, data: GraphData
         views[f"{sub.name}.B"] = View(zdr[:, base] @ G, R[:, base] @ G, zdr_p[:, :, base] @ G, R_p[:, :, base] @ G)
         views[f"{sub.name}.T"] = View(zdr[:, tip] @ G, -R[:, tip] @ G, zdr_p[:, :, tip] @ G, -R_p[:, :, tip] @ G)
         phys[f"{sub.name}.B"] = Port(G @ Tphi[base], G @ A_l[base], G @ C_l[base])
-        R_int = R_p[:, :, inner]
-        W_int = Q.ss(zdr_p[:, :, inner], R_int) - Q.sp(R_int, Lqd=Tphi[inner])
+        # per Hermite DOF: the field's own power and its power against the plant's motion (interior: a subset)
+        own_p = Q.ss_parts(zdr_p, R_p) - Q.sp_qd_parts(R_p, Tphi)
+        W_int = own_p[:, inner].sum(axis=1)
         # Exact: d nu/dt = ed . (R - G_l),  G_l = Ml zdd + Kl z = A_l q + C_l u - Lg qd,  int zd . G_l = dE_l.
         E_l = _quad_form(zdl, Ml) + _quad_form(q @ Tphi_d.T, Kl)
-        exact = Q.ss(zdr_p, R_p) - Q.sp(R_p, Lqd=Tphi) - Q.sp(zdr_p, Lq=A_l, Lqd=-Lg, Lu=C_l) + np.diff(E_l)
+        exact = own_p.sum(axis=1) - Q.sp(zdr_p, Lq=A_l, Lqd=-Lg, Lu=C_l) + np.diff(E_l)
         # The plant's own interior force (zero on an all-mode plant; the truncation otherwise).
         Ai, Ci = A_l[inner], C_l[inner]
         trunc = plant.n_modes < asm.M.shape[0]
