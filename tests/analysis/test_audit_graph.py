@@ -62,7 +62,9 @@ def test_two_link_cuts_budgets_and_verdicts(two_link):
     for cid in ("cut.base.T->link1.B", "cut.link1.T->joint.B", "cut.joint.T->link2.B", "cut.link2.T->tip.B",
                 "budget.link1", "budget.link2"):
         assert r.check(cid).verdict == "pass", r.check(cid).reason
-        assert r.check(cid).value <= 1e-3
+        # the tip's required velocity reaches the series field through the jet filter: 0.5 % of the robot's
+        # velocity scale there, 1e-3 elsewhere
+        assert r.check(cid).value <= (1e-2 if cid.endswith("tip.B") else 1e-3)
     # the budgets close far inside the tolerance (measured ~1e-5 of the power scale)
     assert r.check("budget.link1").details["abs_J"] < 1e-2 * r.check("budget.link1").details["nu_max_J"]
     # the filtered joint damper is not pointwise passive: an honest warn, not a pass and not a fail

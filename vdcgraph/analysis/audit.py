@@ -48,6 +48,8 @@ __all__ = ["CAUSES", "NOISE_FLOOR", "TOLERANCES", "AuditReport", "Check", "audit
 TOLERANCES: dict[str, dict[str, float]] = {
     # |F_r upstream - F_r downstream| / max |F_r|, per component, worst
     "cut_wrench": {"pass": 0.01, "warn": 0.10},
+    # |V_r upstream - V_r downstream| / the robot's largest required velocity, per component, worst
+    "cut_velocity": {"pass": 0.01, "warn": 0.10},
     # max_t |int p_T(up) - int p_B(down)| / power scale of the downstream subsystem
     "cut_power": {"pass": 0.02, "warn": 0.25},
     # max_t |nu(t) - nu(0) - int(-s + p_B - p_T)| / power scale
@@ -639,6 +641,11 @@ def evaluate_graph(f: Any) -> tuple[list[Check], dict[str, np.ndarray], dict[str
         for key in (cut["up"], cut["down"]):
             fmax = np.maximum(fmax, f.ports[key]["max_F"])
     numbers["wrench_scale"] = fmax.tolist()
+    vmax = np.zeros(2)
+    for cut in f.cuts:
+        for key in (cut["up"], cut["down"]):
+            vmax = np.maximum(vmax, f.ports[key]["max_Vr"])
+    numbers["velocity_scale"] = vmax.tolist()
     sub_of = {}
     for sub in f.subsystems:
         sub_of[sub["B"]] = sub["name"]
@@ -648,7 +655,10 @@ def evaluate_graph(f: Any) -> tuple[list[Check], dict[str, np.ndarray], dict[str
     for cut in f.cuts:
         up, dn = cut["up"], cut["down"]
         U, D, X = f.ports[up], f.ports[dn], f.ports[cut["id"]]
-        mag = np.maximum(np.maximum(U["max_Fr"], D["max_Fr"]), np.maximum(U["max_F"], 1e-3 * fmax))
+        # Relative to the robot's wrench scale (the largest actual wrench at any cut, per component): a port
+        # whose own wrenches are tiny (a free-floating tip) is not judged on the ratio of two small numbers;
+        # its energy is the power check's.
+        mag = np.maximum(np.maximum(np.maximum(U["max_Fr"], D["max_Fr"]), U["max_F"]), fmax)
         mag = np.maximum(mag, 1e-300)
         errs = [float(X["max_dFr"][i] / mag[i]) for i in range(2)]
         wr = max(errs)
@@ -657,9 +667,10 @@ def evaluate_graph(f: Any) -> tuple[list[Check], dict[str, np.ndarray], dict[str
         scale = max([scales.get(sub_of.get(k, ""), 0.0) for k in (up, dn)]
                     + [float(np.abs(W[up]).sum() + np.abs(W[dn]).sum())]) or 1.0
         pw = float(np.abs(dW).max() / scale)
-        vmag = np.maximum(np.maximum(U["max_Vr"], D["max_Vr"]), 1e-300)
+        vmag = np.maximum(vmax, 1e-300)  # the robot's velocity scale (the largest required velocity at a cut)
         verr = [float(X["max_dVr"][i] / vmag[i]) for i in range(2)]
-        v = _worst([_verdict(wr, TOLERANCES["cut_wrench"]), _verdict(pw, TOLERANCES["cut_power"])])
+        v = _worst([_verdict(wr, TOLERANCES["cut_wrench"]), _verdict(pw, TOLERANCES["cut_power"]),
+                    _verdict(max(verr), TOLERANCES["cut_velocity"])])
         comp = ("f", "m")[int(np.argmax(errs))]
         reason = (f"required wrench seen by the two sides differs by {100 * wr:.3g} % (worst: {comp}); required "
                   f"velocity by {100 * max(verr):.3g} %; their virtual power flows by {100 * pw:.3g} % of the power scale.")
@@ -680,7 +691,7 @@ def evaluate_graph(f: Any) -> tuple[list[Check], dict[str, np.ndarray], dict[str
             reason += (" Cause: the jet filter: the series field takes the tip's required velocity and wrench "
                        f"through the jet filter (cutoff {f.info.get('jet_cutoff', 0.0):g} Hz), the end "
                        "effector's (47)-(50) are unfiltered; a higher jet_cutoff shrinks it.")
-        checks.append(Check(f"cut.{cut['id']}", "cut", cut["id"], v, max(wr, pw), {**TOLERANCES["cut_wrench"]},
+        checks.append(Check(f"cut.{cut['id']}", "cut", cut["id"], v, max(wr, pw, max(verr)), {**TOLERANCES["cut_wrench"]},
                             reason, {"wrench_rel_f": errs[0], "wrench_rel_m": errs[1], "velocity_rel": verr,
                                      "power_rel": pw, "abs_J": float(np.abs(dW).max()),
                                      "rel_physical": float(np.abs(dW).max()) / physical,
