@@ -626,8 +626,9 @@ def _port_flow(Q: _Quad, view: View, port: Port, V: Array, F: Array, actual: Arr
     Vr = view.Vr if view.Vr_poly is None else view.Vr_poly
     Fr = view.Fr if view.Fr_poly is None else view.Fr_poly
     if actual is None:
-        zero_F = not (np.any(port.AF) or np.any(port.CF))
-        actual = np.zeros(Q.dq.shape[0]) if zero_F else Q.pp((None, port.LV, None), (port.AF, None, port.CF))
+        AF = port.AF if np.any(port.AF) else None
+        zero_F = AF is None and not np.any(port.CF)
+        actual = np.zeros(Q.dq.shape[0]) if zero_F else Q.pp((None, port.LV, None), (AF, None, port.CF))
     W = Q.ss(Vr, Fr) - Q.sp(Vr, Lq=port.AF, Lu=port.CF) - Q.sp(Fr, Lqd=port.LV) + actual
     p = np.sum((view.Vr - V) * (view.Fr - F), axis=1)
     return W, p, actual
