@@ -248,8 +248,11 @@ def record(model: Any, duration: float | None = None, *, controller: Any = None,
     _check_audit_size(model, T)
     P, C = _prepare(model, controller, plant)
     if not is_graph_controller(C):
-        raise ConfigError(f"{model.source_path or model.name}: the audit needs the graph solver's controller "
-                          f"(got {type(getattr(C, 'source', C)).__name__})")
+        src = getattr(C, "source", C)
+        why = ("its damping paths (controller.damping) add commands the power-flow argument has no port for yet: "
+               "audit the robot without them" if hasattr(src, "block") and hasattr(src, "inner") else
+               f"got {type(src).__name__}")
+        raise ConfigError(f"{model.source_path or model.name}: the audit needs the graph solver's controller ({why})")
     try:
         rec = GraphRecorder(model, P, C, T, progress=progress)
     except NotImplementedError as exc:
