@@ -36,3 +36,12 @@ def test_same_bytes_on_a_run_and_on_no_rows():
     assert format_csv(d, header) == _savetxt(d, header)
     assert format_csv(np.zeros((0, 3)), "x,y,z") == _savetxt(np.zeros((0, 3)), "x,y,z")
     assert format_csv(np.array([[1.5]]), "x") == b"x\n1.5\n"
+
+
+def test_written_in_pieces_of_whole_rows():
+    from vdcgraph.simulation.csv_format import iter_csv
+
+    d = np.random.default_rng(5).standard_normal((1001, 7)) * 1e-3
+    pieces = list(iter_csv(d, "h", chunk=700))  # 100 rows a piece
+    assert len(pieces) == 1 + 11 and all(p.endswith(b"\n") for p in pieces)
+    assert b"".join(pieces) == _savetxt(d, "h")

@@ -11,10 +11,12 @@ row per number, and the padding is squeezed out.
 
 from __future__ import annotations
 
+from collections.abc import Iterator
+
 import numpy as np
 from numpy.typing import NDArray
 
-__all__ = ["format_csv"]
+__all__ = ["format_csv", "iter_csv"]
 
 _P = 12  # significant digits of %.12g
 _ZERO, _DOT, _E, _MINUS, _PLUS = (ord(c) for c in "0.e-+")
@@ -46,11 +48,26 @@ def format_csv(data: NDArray[np.float64], header: str) -> bytes:
     header : str
         The first line, without its newline.
     """
+    return b"".join(iter_csv(data, header))
+
+
+def iter_csv(data: NDArray[np.float64], header: str, chunk: int = 1 << 18) -> Iterator[bytes]:
+    """:func:`format_csv` in pieces of about ``chunk`` numbers (whole rows), so that a long run's file is
+    written with a few tens of MB of scratch memory, not ~100 bytes per number at once."""
     data = np.ascontiguousarray(data, dtype=float)
-    n_cols = data.shape[1] if data.ndim == 2 else 1
-    x = data.ravel()
+    yield (header + "\n").encode()
+    n_cols = max(1, data.shape[1] if data.ndim == 2 else 1)
+    rows = max(1, chunk // n_cols)
+    flat = data.reshape(-1, n_cols)
+    for r0 in range(0, flat.shape[0], rows):
+        yield _rows(flat[r0 : r0 + rows], n_cols)
+
+
+def _rows(data: NDArray[np.float64], n_cols: int) -> bytes:
+    """The CSV lines of ``data`` (no header), C-contiguous rows of ``n_cols`` numbers."""
+    x = np.ascontiguousarray(data).ravel()
     if not x.size:
-        return (header + "\n").encode()
+        return b""
     ax = np.abs(x)
     nz = np.isfinite(x) & (ax > 0)
     with np.errstate(divide="ignore", invalid="ignore", over="ignore"):
@@ -106,4 +123,4 @@ def format_csv(data: NDArray[np.float64], header: str) -> bytes:
         out[i, : len(txt)] = np.frombuffer(txt, dtype=np.uint8)
     out[:, -1] = ord(",")
     out[n_cols - 1 :: n_cols, -1] = ord("\n")
-    return (header + "\n").encode() + out[out != 0].tobytes()
+    return out[out != 0].tobytes()

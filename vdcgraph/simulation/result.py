@@ -70,14 +70,15 @@ class SimulationResult:
         ConfigError
             When ``out_dir`` cannot be created or written (see :func:`vdcgraph.files.prepare_out_dir`).
         """
-        from vdcgraph.files import prepare_out_dir, write_atomic
-        from vdcgraph.simulation.csv_format import format_csv
+        from vdcgraph.files import atomic_open, prepare_out_dir, write_atomic
+        from vdcgraph.simulation.csv_format import iter_csv
 
         out = prepare_out_dir(out_dir, "output folder")
         names = ["t", *self.series]
         data = np.column_stack([self.t, *self.series.values()]) if self.t.size else np.zeros((0, len(names)))
         # the text of np.savetxt(fmt="%.12g", delimiter=","), formatted vectorized (csv_format)
-        write_atomic(out / "timeseries.csv", format_csv(data, ",".join(names)))
+        with atomic_open(out / "timeseries.csv", "wb") as fh:
+            fh.writelines(iter_csv(data, ",".join(names)))
         if self.model is not None and getattr(self.model, "source_text", None):
             # The exact description that produced the run, so the run can be re-derived and audited.
             write_atomic(out / "robot.yaml", self.model.source_text)
