@@ -48,7 +48,10 @@ def live(tmp_path_factory):
     from vdcgraph.viz.rerun_live import LiveLogger
 
     logger = LiveLogger(stream, block=0.25)
-    result = vdcgraph.simulate(model, duration=2.0, rerun=logger, snapshot_every=every)
+    # The step-by-step loop, as the audit runs it: the flows are compared with the audit's to 1e-9 below
+    # (paper_system1's truncated loop amplifies one ulp of its matrices to 5.6e-5 in 3 s: another engine's
+    # run is another run at that level; the lifted engine's stream is checked on two_link_arm).
+    result = vdcgraph.simulate(model, duration=2.0, rerun=logger, snapshot_every=every, engine="reference")
     assert logger.blocks >= 8
     stream.disconnect()
     return result, path
@@ -89,7 +92,8 @@ def test_python_stream_shapes_equal_the_plant_and_the_controller(live):
         ref = result.series["y0"][k] + result.series["yp0"][k] * X
         got = undo_display(rerun_log.from_screen(pts[:, 1]), ref, scale)
         want = P.field_operator(0, X) @ snaps["x"][i][: P.n_modes]
-        tol = 4 * np.finfo(np.float32).eps * max(1.0, np.abs(pts[:, 1]).max()) / scale + 1e-12
+        # The points are float32 (a few roundings of the display transform, then divided back by the scale).
+        tol = 8 * np.finfo(np.float32).eps * max(1.0, np.abs(pts[:, 1]).max(), np.abs(req[j][0]).max()) / scale + 1e-12
         np.testing.assert_allclose(got, want, rtol=0, atol=tol)
         assert np.abs(want - ref).max() > 100 * tol  # the beam bends: not vacuous
         rp = np.asarray(req[j][0], dtype=np.float64)
@@ -130,7 +134,12 @@ def _flows_against_the_audit(path: Path, model, duration: float) -> dict[str, fl
     return out
 
 
-def test_graph_robot_cut_flows_and_nu_equal_the_audit(tmp_path):
+@pytest.mark.parametrize(("engine", "rel"), [("reference", 1e-9), ("auto", 1e-6)])
+def test_graph_robot_cut_flows_and_nu_equal_the_audit(tmp_path, engine, rel):
+    """The same samples give the audit's flows to round-off (1e-9 of the power scale). The audit runs the
+    step-by-step loop; streamed with the default (lifted) engine, the run itself differs from it by the
+    closed loop's amplified round-off (about 1e-9 of the signals), which the flows, differences of nearly
+    equal products, show about a thousand times larger."""
     import rerun as rr
 
     model = vdcgraph.load_robot(ROBOTS / "two_link_arm.yaml")
@@ -139,7 +148,7 @@ def test_graph_robot_cut_flows_and_nu_equal_the_audit(tmp_path):
     stream.save(str(path))
     from vdcgraph.viz.rerun_live import LiveLogger
 
-    vdcgraph.simulate(model, duration=1.0, rerun=LiveLogger(stream, flows=True))  # opt-in for a graph robot
+    vdcgraph.simulate(model, duration=1.0, rerun=LiveLogger(stream, flows=True), engine=engine)
     stream.disconnect()
     err = _flows_against_the_audit(path, model, 1.0)
     scale, nu_scale = err.pop("scale"), err.pop("nu_scale")
@@ -148,9 +157,9 @@ def test_graph_robot_cut_flows_and_nu_equal_the_audit(tmp_path):
     assert {"p.base.T", "p.link1.B", "p.link1.T", "p.joint.B", "p.joint.T", "p.link2.B", "p.tip.B"} <= set(cuts)
     assert {"nu.link1", "nu.link2"} <= set(err)
     for name in cuts:  # the same products of the same samples: to round-off of the cuts' power scale
-        assert err[name] <= 1e-9 * scale, (name, err[name], scale)
+        assert err[name] <= rel * scale, (name, err[name], scale)
     for name in ("nu.link1", "nu.link2"):  # stored energies, to round-off of their own size
-        assert err[name] <= 1e-9 * nu_scale, (name, err[name], nu_scale)
+        assert err[name] <= rel * nu_scale, (name, err[name], nu_scale)
 
 
 def test_single_link_flows_equal_the_audit(live):

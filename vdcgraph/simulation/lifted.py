@@ -196,7 +196,8 @@ def lift(sys: JointSystem, cols: NDArray[np.intp], L: int | None = None) -> Lift
 
 def run(lifted: Lifted, w0: NDArray[np.float64], V: NDArray[np.float64], n_steps: int, out: NDArray[np.float64],
         *, stop: Any = None, progress: Any = None, snapshot_every: int | None = None,
-        n_plant: int = 0, step_one: Any = None) -> tuple[int, list[tuple[int, NDArray[np.float64], NDArray[np.float64]]]]:
+        n_plant: int = 0, step_one: Any = None,
+        on_chunk: Any = None) -> tuple[int, list[tuple[int, NDArray[np.float64], NDArray[np.float64]]]]:
     """March (L2) over ``n_steps`` samples, writing ``z_k`` into ``out[k]``.
 
     Parameters
@@ -211,6 +212,10 @@ def run(lifted: Lifted, w0: NDArray[np.float64], V: NDArray[np.float64], n_steps
     snapshot_every : int, optional
         Also return ``(k, x_k, s_(k+1))`` every this many samples, rebuilt from the block starts with
         ``step_one(w, k) -> w_(k+1)`` (the joint map (L1), one sample).
+    on_chunk : callable, optional
+        ``on_chunk(k0, k1, W)`` after each chunk's rows ``out[k0:k1]`` are written, with ``W`` the joint
+        states at the chunk's block starts (``W[j]`` is ``w`` at sample ``k0 + j L``): what a streaming
+        observer rebuilds the samples it wants from. It may raise to end the run.
 
     Returns
     -------
@@ -245,6 +250,8 @@ def run(lifted: Lifted, w0: NDArray[np.float64], V: NDArray[np.float64], n_steps
         Z += Vb @ Tt                      # forced response
         k1 = min(n_steps, k0 + nb * L)
         out[k0:k1] = Z.reshape(nb * L, n_z)[: k1 - k0]
+        if on_chunk is not None:
+            on_chunk(k0, k1, W[:nb])
         if snapshot_every:
             for k in range(-(-k0 // snapshot_every) * snapshot_every, k1, snapshot_every):
                 kb = k - k % L  # the start of k's block

@@ -45,7 +45,7 @@ def simulate(
     observer: Callable[[int, np.ndarray, np.ndarray, np.ndarray, np.ndarray], None] | None = None,
     rerun: Any = None,
     realtime: float | None = None,
-    engine: str = "reference",
+    engine: str = "auto",
 ) -> SimulationResult:
     """Run the closed loop (or the open-loop driver) of a robot.
 
@@ -79,13 +79,15 @@ def simulate(
     realtime : float, optional
         Pace the loop so that simulated time advances at ``realtime`` x wall time (1: true speed);
         default: as fast as possible.
-    engine : {"reference", "auto", "lifted", "structured"}
-        ``"reference"`` (default): the loop one sample at a time, the definition. ``"lifted"``: the linear
-        closed loop as one LTI map stepped in blocks (:mod:`vdcgraph.simulation.lifted`); ``"structured"``:
-        the reference sample with the controller's matrix sparse (long chains). Both give the reference
-        results to round-off (tests/simulation/test_lifted.py) and are an error where they do not apply.
-        ``"auto"``: lifted up to 400 closed-loop states, structured beyond, where they apply (a linear plant
-        and controller, no quantization, no observer, ``rerun`` or ``realtime``), else the reference loop.
+    engine : {"auto", "reference", "lifted", "structured"}
+        ``"auto"`` (default): lifted up to 400 closed-loop states, structured beyond, where they apply (a
+        linear plant and controller, no quantization, no observer other than ``rerun``'s live logger, no
+        ``realtime``), else the reference loop. ``"reference"``: the loop one sample at a time, the
+        definition (what the stored references of tests/test_one_path_reference.py were made with).
+        ``"lifted"``: the linear closed loop as one LTI map stepped in blocks
+        (:mod:`vdcgraph.simulation.lifted`); ``"structured"``: the reference sample with the controller's
+        matrix sparse (long chains). Both give the reference results to round-off, as amplified by the
+        closed loop (tests/simulation/test_lifted.py), and are an error where they do not apply.
         A fast run that trips the divergence guard is run again by the reference loop.
 
     Returns
@@ -161,13 +163,18 @@ def _simulate(model: Any, duration: float | None, *, progress: Callable[[int, in
     fast = None
     if engine not in _ENGINES:
         raise ValueError(f"engine must be one of {', '.join(map(repr, _ENGINES))} (got {engine!r})")
-    if engine != "reference" and observer is None and not (noisy and sensors.quantization > 0.0):
+    # A live logger alone (no other observer, no pacing) can follow the lifted engine chunk by chunk: it
+    # names the samples it wants (LiveLogger.wants_steps) and gets them rebuilt from the block starts.
+    chunked = live if (observer is live and live is not None and hasattr(live, "wants_steps")) else None
+    if engine != "reference" and (observer is None or chunked is not None) \
+            and not (noisy and sensors.quantization > 0.0):
         args = (P, C, x, s, ref, noise if noisy else None, load_G, load_values)
         if engine == "structured" or (engine == "auto" and P.n_state + C.n_state > _LIFT_MAX_STATES):
-            fast = _structured_loop(*args, meas_log, ctrl_log, limit, progress, snapshot_every)
+            if chunked is None:
+                fast = _structured_loop(*args, meas_log, ctrl_log, limit, progress, snapshot_every)
         else:
             fast = _lifted_loop(*args, len(names), meas_log, ctrl_log, limit, progress, snapshot_every,
-                                short_to_reference=engine == "auto")
+                                short_to_reference=engine == "auto" and chunked is None, chunked=chunked)
     if engine in ("lifted", "structured") and fast is None:
         raise ValueError(f"engine {engine!r} needs a linear plant and controller, no quantization, no observer "
                          "and no divergence")
@@ -218,9 +225,15 @@ def _simulate(model: Any, duration: float | None, *, progress: Callable[[int, in
 def _lifted_loop(P: Any, C: Any, x: np.ndarray, s: np.ndarray, ref: np.ndarray, noise: np.ndarray | None,
                  load_G: np.ndarray | None, load_values: np.ndarray, n_log: int, meas_log: np.ndarray,
                  ctrl_log: np.ndarray, limit: float, progress: Any,
-                 snapshot_every: int | None, short_to_reference: bool = False) -> tuple[int, list[Any]] | None:
+                 snapshot_every: int | None, short_to_reference: bool = False,
+                 chunked: Any = None) -> tuple[int, list[Any]] | None:
     """The linear closed loop in blocks (:mod:`vdcgraph.simulation.lifted`): ``(k_end, snapshots)``, or None
-    where it does not apply or the run trips the divergence guard (the reference loop then runs it)."""
+    where it does not apply or the run trips the divergence guard (the reference loop then runs it).
+
+    ``chunked``: an observer called as the reference loop would call it, ``chunked(k, x, s, y, u)``, but only
+    at the samples ``chunked.wants_steps(k0, k1)`` names, after each chunk's logs are written (the live
+    logger). A chunk that trips the divergence guard ends the fast run there; the reference loop then runs
+    the whole run again, and the observer ignores the samples it has already seen."""
     from vdcgraph.simulation import lifted
 
     sys = lifted.joint_system(P, C, load_G, n_log)
@@ -234,6 +247,8 @@ def _lifted_loop(P: Any, C: Any, x: np.ndarray, s: np.ndarray, ref: np.ndarray, 
     V = np.hstack(parts)
     cols = np.flatnonzero(np.any(V != 0.0, axis=0))  # inputs that stay 0 over the run cost nothing
     L = lifted.block_length(sys.n, sys.H.shape[0], cols.size)
+    if chunked is not None:  # blocks of the logger's shape period: its shape steps are block starts
+        L = int(min(128, max(1, getattr(chunked, "every", L))))
     # Lifting costs about L (n_z + n_v) n^2 + 2 log2(L) n^3 multiply-adds (the powers of Phi); a reference
     # step about 10 us: a run too short to pay for it stays on the reference loop.
     setup = (L * (sys.H.shape[0] + cols.size) * sys.n**2 + 2 * math.log2(L) * sys.n**3) / 2e9  # [s]
@@ -253,17 +268,49 @@ def _lifted_loop(P: Any, C: Any, x: np.ndarray, s: np.ndarray, ref: np.ndarray, 
     out = np.empty((n, lf.n_z))
     from vdcgraph.analysis.stability import blas_threads
 
-    with interrupts.polling(), blas_threads(sys.n):
-        k_end, snaps = lifted.run(lf, np.concatenate([x, s]), Vu, n, out, stop=interrupts.requested,
-                                  progress=progress, snapshot_every=snapshot_every, n_plant=sys.n_plant,
-                                  step_one=step_one)
-    y, u = out[:k_end, :n_y], out[:k_end, n_y : n_y + n_u]
-    finite_u = np.ones(k_end, dtype=bool) if n_u == 0 else (np.abs(u[:, 0]) < math.inf) & (np.abs(u[:, -1]) < math.inf)
-    if not (finite_u & (np.abs(y).max(axis=1, initial=0.0) < limit)).all():  # NaN compares False
+    def finite(k0: int, k1: int) -> bool:
+        y, u = out[k0:k1, :n_y], out[k0:k1, n_y : n_y + n_u]
+        finite_u = np.ones(k1 - k0, dtype=bool) if n_u == 0 else (np.abs(u[:, 0]) < math.inf) & (np.abs(u[:, -1]) < math.inf)
+        return bool((finite_u & (np.abs(y).max(axis=1, initial=0.0) < limit)).all())  # NaN compares False
+
+    on_chunk = None
+    if chunked is not None:
+        n_p = sys.n_plant
+
+        def on_chunk(k0: int, k1: int, W: np.ndarray) -> None:
+            if not finite(k0, k1):
+                raise _Diverged
+            meas_log[k0:k1] = out[k0:k1, :n_y]
+            ctrl_log[k0:k1] = out[k0:k1, n_y + n_u :]
+            wanted = chunked.wants_steps(k0, k1)
+            j = -1  # the sample wk is at
+            wk = W[0]
+            for k in wanted:
+                kb = k - (k - k0) % lf.L
+                if kb > j:  # rebuild from k's block start (else step on from the last wanted sample)
+                    j, wk = kb, W[(kb - k0) // lf.L]
+                for i in range(j, k):
+                    wk = step_one(wk, i)
+                j = k
+                z = out[k]
+                chunked(int(k), wk[:n_p], step_one(wk, k)[n_p:], z[:n_y], z[n_y : n_y + n_u])
+
+    try:
+        with interrupts.polling(), blas_threads(sys.n):
+            k_end, snaps = lifted.run(lf, np.concatenate([x, s]), Vu, n, out, stop=interrupts.requested,
+                                      progress=progress, snapshot_every=snapshot_every, n_plant=sys.n_plant,
+                                      step_one=step_one, on_chunk=on_chunk)
+    except _Diverged:
         return None
-    meas_log[:k_end] = y
+    if not finite(0, k_end):
+        return None
+    meas_log[:k_end] = out[:k_end, :n_y]
     ctrl_log[:k_end] = out[:k_end, n_y + n_u :]
     return k_end, snaps
+
+
+class _Diverged(Exception):
+    """A chunk of a fast run tripped the divergence guard (the reference loop runs the run again)."""
 
 
 def _structured_loop(P: Any, C: Any, x: np.ndarray, s: np.ndarray, ref: np.ndarray, noise: np.ndarray | None,

@@ -38,6 +38,7 @@ from typing import Any
 
 import numpy as np
 
+from vdcgraph.analysis.audit_live import WINDOW as _FLOW_WINDOW
 from vdcgraph.viz.rerun_log import DEFAULT_RATE_HZ, snapshot_every
 
 __all__ = ["DEFAULT_BLOCK", "DEFAULT_BLOCK_WALL", "FLOW_RATE_HZ", "SCALE_WAIT", "LiveLogger"]
@@ -120,6 +121,7 @@ class LiveLogger:
         self.every = snapshot_every(dt, self.rate_hz)
         self.block_steps = max(1, round(self.block / dt))
         self._k0 = 0  # first step not logged yet
+        self._seen = -1  # last step seen
         self._next = self.block_steps - 1  # step whose call logs the block
         self._sk: list[int] = []
         self._sx: list[np.ndarray] = []
@@ -150,7 +152,19 @@ class LiveLogger:
             self._flows = None
             self.flow_note = f"no power flows: {exc}"
 
+    def wants_steps(self, k0: int, k1: int) -> np.ndarray:
+        """The steps of ``k0 .. k1 - 1`` this logger needs to see (sorted): the shape steps and the flows'
+        windows. ``simulate``'s fast engine rebuilds just these samples and calls the logger with them."""
+        k = np.arange(k0, k1)
+        keep = k % self.every == 0
+        if self._flows is not None:
+            keep |= (k + 1) % self._flows.every < _FLOW_WINDOW
+        return k[keep]
+
     def __call__(self, k: int, x: np.ndarray, s: np.ndarray, y: np.ndarray, u: np.ndarray) -> None:
+        if k <= self._seen:  # a fast run that diverged is run again from the start: what was seen was logged
+            return
+        self._seen = k
         r = k % self.every
         if 2 < r < self.every - 1:  # most steps: nothing to keep
             return
