@@ -140,6 +140,9 @@ def test_run_dir_is_rederived_and_checked(tmp_path):
     r = audit_run_dir(run)
     direct = audit(model, 2.0)
     assert r.meta["run_dir"] == str(run)
+    # saved by the default (lifted) engine, reproduced by it; the audit's step-by-step run of the same robot
+    # differs from it by amplified round-off only
+    assert r.meta["saved_engine"] == "lifted" and 0.0 <= r.meta["engine_gap"] < 1e-6
     assert [(c.id, c.verdict, c.value) for c in r.checks] == [(c.id, c.verdict, c.value) for c in direct.checks]
     assert _cli([str(run), "--out", str(tmp_path / "o"), "--quiet"]) == r.exit_code
     assert (tmp_path / "o" / "report.html").is_file()

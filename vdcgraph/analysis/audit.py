@@ -842,10 +842,25 @@ def audit_run_dir(run_dir: str | Path, *, mesh_study: bool = True) -> AuditRepor
     model = model.with_overrides(origin=f"{files['summary.json']}: duration {duration:g}",
                                  simulation={"duration": float(duration)})
     header, data = _read_csv(files["timeseries.csv"], model)
-    result, flows = record(model, float(duration))
-    _compare_csv(files["timeseries.csv"], header, data, result)
+    engine = summary.get("engine", "reference")  # runs saved before the fast engines used the reference loop
+    if engine not in ("reference", "lifted", "structured"):
+        raise ConfigError(f"{files['summary.json']}: engine must be reference, lifted or structured "
+                          f"(got {_short(engine)})")
+    result, flows = record(model, float(duration))  # the audit follows the step-by-step loop
+    if engine == "reference":
+        _compare_csv(files["timeseries.csv"], header, data, result)
+        engine_gap = 0.0
+    else:  # reproduced by its own engine, then audited on the reference loop's run of the same robot
+        from vdcgraph.simulation import simulate
+
+        _compare_csv(files["timeseries.csv"], header, data, simulate(model, float(duration), engine=engine))
+        engine_gap = max((float(np.abs(result.series[name] - data[:, j]).max())
+                          / max(float(np.abs(data[:, j]).max()), 1e-300)
+                          for j, name in enumerate(header) if name in result.series), default=0.0)
     report = audit(model, float(duration), mesh_study=mesh_study, result_flows=(result, flows))
     report.meta["run_dir"] = str(d)
+    report.meta["saved_engine"] = engine
+    report.meta["engine_gap"] = engine_gap  # largest |reference - saved| / max|saved| over the columns
     return report
 
 

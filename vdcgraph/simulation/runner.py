@@ -161,6 +161,7 @@ def _simulate(model: Any, duration: float | None, *, progress: Callable[[int, in
     observer = _chain(observer, live, _Pacer(realtime, dt) if realtime else None)
     t0 = time.perf_counter()
     fast = None
+    fast_kind = ""
     if engine not in _ENGINES:
         raise ValueError(f"engine must be one of {', '.join(map(repr, _ENGINES))} (got {engine!r})")
     # A live logger alone (no other observer, no pacing) can follow the lifted engine chunk by chunk: it
@@ -172,6 +173,7 @@ def _simulate(model: Any, duration: float | None, *, progress: Callable[[int, in
         if engine == "structured" or (engine == "auto" and P.n_state + C.n_state > _LIFT_MAX_STATES):
             if chunked is None:
                 fast = _structured_loop(*args, meas_log, ctrl_log, limit, progress, snapshot_every)
+                fast_kind = "structured"
         else:
             fast = _lifted_loop(*args, len(names), meas_log, ctrl_log, limit, progress, snapshot_every,
                                 short_to_reference=engine == "auto" and chunked is None, chunked=chunked)
@@ -203,6 +205,9 @@ def _simulate(model: Any, duration: float | None, *, progress: Callable[[int, in
     if getattr(model.plant, "model", "small_motion") != "small_motion":
         summary.update(_pose_summary(model, series))
     summary["interrupted"] = interrupted
+    # Which loop ran: a re-run that must reproduce this one (audit RUN_DIR) uses the same one (the engines
+    # agree to round-off only as the closed loop amplifies it).
+    summary["engine"] = "reference" if fast is None else ("structured" if fast_kind == "structured" else "lifted")
     if noisy and not interrupted:  # an interrupted run was asked to stop: no noise-free twin
         clean = simulate(model, duration=T, plant=P, controller=C, ideal_sensors=True,  # no observer: a twin
                          engine="reference" if engine == "reference" else "auto")
