@@ -75,23 +75,73 @@ def test_pivot_quarter_turn_matches_exudyn_with_continuous_torque():
 # ------------------------------------------------------------------------------ small-motion limit
 
 
+def _small_pairs(big: dict, lin: dict) -> dict[str, tuple[np.ndarray, np.ndarray]]:
+    """Large-motion signal and its linear-plant counterpart. The linear plant measures in the fixed frame:
+    base slope, tip displacement and slope; the tip x (axially rigid) and the tangent-frame deflection follow
+    from them to second order."""
+    w_lin = lin["yl"] - 1.5 * lin["yp0"]
+    x_lin = 1.5 * np.cos(lin["yp0"]) - w_lin * np.sin(lin["yp0"])
+    return {"theta0": (big["pin.phi"], lin["yp0"]), "xl": (big["tip.x"], x_lin), "yl": (big["tip.y"], lin["yl"]),
+            "thetal": (big["tip.angle"], lin["ypl"]), "wl": (big["yl"], w_lin)}
+
+
 def test_small_motion_limit_equals_linear_plant():
-    """At 1e-3 of the torque the large-motion plant is the linear plant, and both are the reference scaled."""
+    """At 1e-3 of the torque, with every mode of the mesh kept, the large-motion plant is the linear plant
+    (the linear part of its step is the exact zero-order hold), and both are the reference scaled."""
     ref = _reference()
     model = vdcgraph.load_robot(ROBOTS / "pivot_large_openloop.yaml")
     u = _pulse(ref["t"], 1e-3)[:, None]
-    big = _drive(build_plant(model), u)
+    big = _drive(build_plant(model.with_overrides(plant={"link_modes": "all"})), u)
     lin = _drive(build_plant(model.with_overrides(plant={"model": "small_motion"})), u)
-    # The linear plant measures in the fixed frame: base slope, tip displacement and slope.
-    pairs = {"theta0": (big["pin.phi"], lin["yp0"]), "yl": (big["tip.y"], lin["yl"]),
-             "thetal": (big["tip.angle"], lin["ypl"]), "wl": (big["yl"], lin["yl"] - 1.5 * lin["yp0"])}
-    for col, (b, s) in pairs.items():
+    for col, (b, s) in _small_pairs(big, lin).items():
         err = _rel(b, s)
-        # wl: the torque at a massless pin excites the stiffest modes at every hold step; the implicit
-        # midpoint rule gets their (aliased) phase wrong where the modal ZOH is exact: about 3e-3.
-        assert err < (4e-3 if col == "wl" else 1e-4), (col, err)
-        if col != "yl":  # l sin(theta0) does not scale; the angles and the deflection do
+        assert err < 1e-4, (col, err)  # measured 2e-9 (angles), 4e-7 (tip y: l sin theta), 1.4e-6 (w(l))
+        if col not in ("xl", "yl"):  # l sin(theta0) and l cos(theta0) do not scale; angles and deflection do
             assert _rel(s, 1e-3 * ref[col]) < 5e-3, col
+
+
+def test_step_is_the_exact_hold_of_its_linearization():
+    """With the bundled 8 modes, at 1e-3 of the torque, the plant equals the exact zero-order hold of its own
+    linearization about the straight robot (a matrix exponential): the step adds no error of its own to the
+    linear part, whatever the stiffness of the modes (here omega dt up to 11.6)."""
+    ref = _reference()
+    plant = build_plant(vdcgraph.load_robot(ROBOTS / "pivot_large_openloop.yaml"))
+    n = plant.n_coordinates
+    u = _pulse(ref["t"], 1e-3)[:, None]
+    big = _drive(plant, u)
+    M, _, B = plant.dynamics(np.zeros(n), np.zeros(n))
+    A = np.zeros((2 * n + 1, 2 * n + 1))
+    A[:n, n:2 * n] = np.eye(n)
+    A[n:2 * n, :n] = -np.linalg.solve(M, np.diag(plant._K))
+    A[n:2 * n, 2 * n] = np.linalg.solve(M, B[:, 0])
+    E = scipy.linalg.expm(A * plant.dt)
+    link = plant.link_names.index("link")
+    tip = plant._links[link].modes.tip
+    s = np.zeros(2 * n + 1)
+    ys = np.zeros((u.shape[0], 2))
+    for k in range(u.shape[0]):
+        ys[k] = s[plant.index("pin.phi")], tip @ s[plant._links[link].cols]
+        s[2 * n] = u[k, 0]
+        s = E @ s
+    assert np.abs(plant.omega * plant.dt).max() > 5.0  # stiff modes, far beyond the midpoint rule's reach
+    assert _rel(big["pin.phi"], ys[:, 0]) < 1e-5  # measured 2.3e-9
+    assert _rel(big["yl"], ys[:, 1]) < 1e-4  # measured 1.7e-6 (what is left: the 1e-3 nonlinearity)
+
+
+@pytest.mark.parametrize("zeta", [0.0, 0.02, 0.7, 1.0, 1.3, 10.0])
+def test_oscillator_step_equals_the_matrix_exponential(zeta):
+    """The closed-form modal hold (every damping regime, rigid and soft modes) against expm."""
+    from vdcgraph.plant.oscillator import oscillator_step
+
+    h = 1e-3
+    omega = np.array([0.0, 1e-4, 1.0, 35.9, 5670.0, 1.2e5])
+    st = oscillator_step(omega, np.full(omega.size, zeta), h)
+    for i, w in enumerate(omega):
+        A = np.array([[0.0, 1.0, 0.0], [-w * w, -2.0 * zeta * w, 1.0], [0.0, 0.0, 0.0]]) * h
+        E = scipy.linalg.expm(A)
+        got = np.array([[st.a11[i], st.a12[i], st.b1[i]], [st.a21[i], st.a22[i], st.b2[i]]])
+        # Each entry to 1e-9 of its own size, or of the largest (expm's own round-off is relative to it).
+        np.testing.assert_allclose(got, E[:2], rtol=1e-9, atol=1e-10 * np.abs(E[:2]).max(), err_msg=f"{w}")
 
 
 @pytest.mark.parametrize("robot", ["pivot_large_openloop.yaml", "two_link_arm.yaml", "spacecraft.yaml",
@@ -120,6 +170,10 @@ def test_linearized_spectrum_equals_small_motion_plant(robot, tmp_path):
     flex_big = w_big[w_big > 1e-6 * flex_lin[0]]  # a free base adds its axial translation (rigid)
     assert flex_big.size == flex_lin.size
     assert np.abs(flex_big / flex_lin - 1.0).max() < 1e-8
+    # The modes the step integrates exactly are these (rigid ones first, exactly zero).
+    Phi, om = big.linear_modes(M)
+    np.testing.assert_allclose(Phi.T @ M @ Phi, np.eye(n), atol=1e-9)
+    assert np.abs(np.sort(om[om > 1e-6 * flex_lin[0]]) / flex_lin - 1.0).max() < 1e-8
 
 
 # ------------------------------------------------------------------------------------- rigid limit
@@ -218,9 +272,12 @@ def test_energy_and_momentum_conserved_free_floating_spacecraft():
     e0, p0 = plant.energy(x), momenta(x)
     for _ in range(1000):
         plant.step(x, np.zeros(len(plant.input_names)))
-    assert abs(plant.energy(x) / e0 - 1.0) < 1e-8
+    # Measured 3.0e-7 (1.3e-9 with the earlier pure implicit midpoint rule, 3.3e-8 iterated to 1e-12): the
+    # energy error of the exact modal step with the nonlinear terms held is larger; the bar is the issue's.
+    assert abs(plant.energy(x) / e0 - 1.0) < 1e-6
     assert x[ix] > 0.1 and x[ip] > 0.3  # it did drift (0.2 m/s) and turn (0.5 rad/s) for 1 s
-    np.testing.assert_allclose(momenta(x), p0, rtol=0, atol=1e-8 * np.abs(p0).max())
+    # Measured 1.6e-7 (exact with the pure implicit midpoint rule, which keeps quadratic invariants).
+    np.testing.assert_allclose(momenta(x), p0, rtol=0, atol=1e-6 * np.abs(p0).max())
 
 
 # -------------------------------------------------------------------------------- the description

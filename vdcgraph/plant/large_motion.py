@@ -48,6 +48,7 @@ from numpy.typing import NDArray
 
 from vdcgraph.fem.floating_frame import ClampedModes, clamped_modes
 from vdcgraph.graph.signals import input_signals, large_motion_sensor_signals
+from vdcgraph.plant.oscillator import oscillator_step, split_modes
 
 __all__ = ["LargeMotionPlant", "build_large_motion_plant"]
 
@@ -156,7 +157,12 @@ class LargeMotionPlant:
     _joints: tuple[_Joint, ...] = ()
     _a: NDArray[np.float64] = field(default_factory=lambda: np.zeros((0, 0)))  # (n_ports, n) angle rows
     _K: NDArray[np.float64] = field(default_factory=lambda: np.zeros(0))  # diagonal stiffness
-    _D: NDArray[np.float64] = field(default_factory=lambda: np.zeros(0))  # diagonal damping
+    _n_rigid: int = 0  # coordinates without stiffness (base freedoms, joints)
+    _perm: NDArray[np.intp] = field(default_factory=lambda: np.zeros(0, dtype=np.intp))  # rigid ones first
+    _iperm: NDArray[np.intp] = field(default_factory=lambda: np.zeros(0, dtype=np.intp))  # its inverse
+    _D: NDArray[np.float64] = field(default_factory=lambda: np.zeros(0))  # diagonal damping 2 zeta omega
+    _rigid_mask: NDArray[np.bool_] = field(default_factory=lambda: np.zeros(0, dtype=bool))  # K == 0
+    _cache: dict[str, Any] = field(default_factory=dict)  # the last propagator (see _propagator)
     _inputs: tuple[tuple[str, int], ...] = ()  # (kind, port or coordinate) per input
     _sensors: tuple[tuple[str, Any], ...] = ()
     _ws_A: NDArray[np.float64] = field(default_factory=lambda: np.zeros((0, 2, 0)))  # workspace
@@ -354,30 +360,88 @@ class LargeMotionPlant:
                 Bm[:, j] = c * A[where, 1] - s * A[where, 0]
         return M, h, Bm
 
-    def _forces(self, q: NDArray[np.float64], v: NDArray[np.float64], u: NDArray[np.float64]
-                ) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
-        M, h, Bm = self.dynamics(q, v)
-        return M, Bm @ u - self._K * q - self._D * v - h
+    def linear_modes(self, M: NDArray[np.float64]) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+        """Modes of the linearization with the mass matrix ``M`` (M-orthonormal) and their frequencies.
+
+        Parameters
+        ----------
+        M : ndarray, shape (n, n)
+            Mass matrix M(q) of :meth:`dynamics`.
+
+        Returns
+        -------
+        Phi : ndarray, shape (n, n)
+            ``Phi^T M Phi = I``, ``Phi^T K Phi = diag(omega^2)``: first the rigid modes (the base's freedoms
+            and the joints, omega = 0), then the flexible ones, each with its rigid part (the motion of the
+            frames that the deflection drags along).
+        omega : ndarray, shape (n,)
+            Natural frequencies [rad/s].
+        """
+        p = self._perm
+        Phi_p, om = split_modes(M[np.ix_(p, p)], self._K[p[self._n_rigid:]], self._n_rigid)
+        return Phi_p[self._iperm], om
 
     def acceleration(self, x: NDArray[np.float64], u: NDArray[np.float64]) -> NDArray[np.float64]:
         """q_tt at state ``x`` under input ``u`` (for checks; the step does not use it)."""
         n = self._n
-        M, F = self._forces(x[:n], x[n:], u)
-        return np.linalg.solve(M, F)
+        if u.size < len(self._inputs):
+            u = np.concatenate((u, np.zeros(len(self._inputs) - u.size)))
+        q, v = x[:n], x[n:]
+        M, h, Bm = self.dynamics(q, v)
+        return np.linalg.solve(M, Bm @ u - self._K * q - self._D * v - h)
 
     # ------------------------------------------------------------------------------------ integration
 
-    def step(self, x: NDArray[np.float64], u: NDArray[np.float64]) -> None:
-        """Advance ``x`` in place by one control period with ``u`` held (implicit midpoint substeps).
+    def _propagator(self, M0: NDArray[np.float64], hs: float) -> tuple[Any, ...]:
+        """Exact step ``hs`` of M0 q_tt + D0 q_t + K q = G with G held: ``[q1; v1] = F [q0; v0] + P G``.
 
-        Each substep solves ``M(q_m) (v1 - v0) = h F(q_m, v_m, u)`` at the midpoint ``q_m = q0 + h/4 (v0 + v1)``,
-        ``v_m = (v0 + v1)/2`` by a simplified Newton iteration with the matrix ``M + h/2 D + h^2/4 K``
-        factored once per control period (M at its start): the neglected terms (the change of M over the
-        period and the derivatives of the velocity terms) are O(h) small, so the iteration contracts fast.
-        Its starting value is exact for the linear elastic part. It stops when the correction still to come
-        (the last one times the contraction factor last observed in the period, at least 1e-3) is below
-        ``1e-8 (1 + |v|)`` (2-norms): the first substep of a period makes two or three corrections, the
-        others usually one.
+        D0 is the modal diagonal of the damping D (``Phi^T D Phi``'s diagonal in the modes of (K, M0));
+        the rest, Dr = D - D0, is returned for the step to treat implicitly at the midpoint, with
+        ``S = (I + P_v Dr / 2)^-1`` (None when there is no damping). The last propagator is kept (a pure
+        function of ``M0`` and ``hs``: a pinned link has the same M0 every period).
+        """
+        key = self._cache.get("key")
+        if key is not None and key[0] == hs and np.array_equal(key[1], M0):
+            return self._cache["value"]
+        n = self._n
+        Phi, om = self.linear_modes(M0)
+        W = Phi.T @ M0  # Phi^-1
+        Dr = S = None
+        zeta = np.zeros(n)
+        if self._D.any():
+            c = np.einsum("ij,i,ij->j", Phi, self._D, Phi)  # modal damping 2 zeta_j omega_j
+            flex = om > 0.0
+            zeta[flex] = c[flex] / (2.0 * om[flex])
+            Dr = np.diag(self._D) - W.T @ (c[:, None] * W)
+        st = oscillator_step(om, zeta, hs)
+        F = np.empty((2 * n, 2 * n))
+        F[:, :n] = np.concatenate((Phi * st.a11, Phi * st.a21)) @ W
+        F[:, n:] = np.concatenate((Phi * st.a12, Phi * st.a22)) @ W
+        P = np.concatenate((Phi * st.b1, Phi * st.b2)) @ Phi.T
+        if Dr is not None:
+            S = np.linalg.inv(np.eye(n) + 0.5 * P[n:] @ Dr)
+        value = (F, P, Dr, S)
+        self._cache.update(key=(hs, M0.copy()), value=value)
+        return value
+
+    def step(self, x: NDArray[np.float64], u: NDArray[np.float64]) -> None:
+        """Advance ``x`` in place by one control period with ``u`` held (``substeps`` equal steps).
+
+        The linear part of the dynamics is integrated exactly, the rest by the midpoint rule. With M0 the
+        mass matrix at the start of the period, the equations of motion are split as
+
+            M0 q_tt + D0 q_t + K q = G,      G = B(q) u - h(q, q_t) - (M(q) - M0) q_tt,
+
+        and each step of length hs propagates the left side exactly in the modes of (K, M0) (the modal
+        zero-order hold of :mod:`vdcgraph.plant.oscillator`) with G held at its midpoint value
+        ``G(q_m, v_m, (v1 - v0)/hs)``, ``q_m = (q0 + q1)/2``, ``v_m = (v0 + v1)/2``. G is found by a
+        fixed-point iteration started from its value at the start of the period (or of the previous step);
+        the iteration contracts by about hs times the rates of the rigid motion, and stops when the
+        velocity correction still to come (the last one times the contraction factor last observed in the
+        period, at least 1e-3) is below ``1e-8 (1 + |v|)`` (2-norms).
+
+        For a linear plant (M, B constant, h = 0) this is the exact zero-order hold; for the rigid modes
+        (omega = 0) it is the implicit midpoint rule, second order; it is symmetric in each step.
         """
         n = self._n
         if u.size < len(self._inputs):  # no external loads given: they are zero
@@ -385,28 +449,38 @@ class LargeMotionPlant:
         hs = self.dt / self.substeps
         q0 = x[:n].copy()
         v0 = x[n:].copy()
-        M, F = self._forces(q0, v0, u)
-        W = M.copy()
-        W[np.diag_indices(n)] += 0.5 * hs * self._D + 0.25 * hs * hs * self._K
-        Winv = np.linalg.inv(W)
-        K, D = self._K, self._D
-        qf, vf = q0, v0  # where F was last evaluated
+        # The split's mass matrix: M at the rigid coordinates half a period ahead, undeformed (the stiff
+        # coordinates' rates are not a prediction of anything over a period). It makes the step symmetric
+        # to O(dt^2); for a pinned link it is the same matrix every period.
+        rig = self._rigid_mask
+        qp = np.where(rig, q0 + 0.5 * self.dt * v0, 0.0)
+        M0, hp, Bp = self.dynamics(qp, np.where(rig, v0, 0.0))
+        F, P, Dr, S = self._propagator(M0, hs)
+        G = Bp @ u - hp  # all but the damping remainder -Dr v_m
         rho = 1.0  # contraction factor of the iteration as last observed in this period
+        qv0 = x.copy()
+        if Dr is not None:
+            SP = S @ P[n:]
         for _ in range(self.substeps):
-            # Predictor: F carried linearly from where it was evaluated to (q0, v0), then the midpoint rule
-            # of the linear elastic part solved exactly (so the stiff modes start right).
-            F0 = F - K * (q0 - qf) - D * (v0 - vf)
-            v1 = v0 + Winv @ (hs * F0 - 0.5 * hs * hs * (K * v0))
+            free = F @ qv0
+            if Dr is not None:  # v1 = free_v + P_v (G - Dr (v0 + v1)/2), solved for v1
+                free[n:] = S @ (free[n:] - 0.5 * (P[n:] @ (Dr @ v0)))
+            qv1 = np.empty(2 * n)
             prev = math.inf
             for _it in range(_NEWTON_MAX):
-                vsum = v0 + v1
-                vf = 0.5 * vsum
-                qf = q0 + (0.25 * hs) * vsum
-                M, F = self._forces(qf, vf, u)
-                dv = Winv @ (M @ (v1 - v0) - hs * F)
-                v1 -= dv
+                if Dr is None:
+                    qv1[:] = free + P @ G
+                else:
+                    qv1[n:] = free[n:] + SP @ G
+                    qv1[:n] = free[:n] + P[:n] @ (G - 0.5 * (Dr @ (v0 + qv1[n:])))
+                q1, v1 = qv1[:n], qv1[n:]
+                M, h, Bm = self.dynamics(0.5 * (q0 + q1), 0.5 * (v0 + v1))
+                Gn = Bm @ u - h - (M - M0) @ ((v1 - v0) / hs)
+                dG = Gn - G
+                G = Gn
+                dv = (P[n:] if Dr is None else SP) @ dG
                 d = math.sqrt(dv @ dv)
-                if prev < math.inf:
+                if prev < math.inf and prev > 0.0:
                     rho = max(d / prev, _RHO_FLOOR)
                 # The iteration contracts linearly: rho * d estimates the correction still to come, with rho
                 # as last observed in this period (unknown, taken as 1, until two corrections were made).
@@ -414,13 +488,18 @@ class LargeMotionPlant:
                     break
                 prev = d
             else:
-                raise FloatingPointError(f"large-motion plant: the implicit step did not converge in {_NEWTON_MAX} "
+                raise FloatingPointError(f"large-motion plant: the step did not converge in {_NEWTON_MAX} "
                                          "iterations (the motion is too violent for the control period; raise "
                                          "plant.substeps)")
-            q0 = q0 + 0.5 * hs * (v0 + v1)
-            v0 = v1
-        x[:n] = q0
-        x[n:] = v0
+            # The state with the last G (its correction is the one that met the tolerance).
+            if Dr is None:
+                qv1[:] = free + P @ G
+            else:
+                qv1[n:] = free[n:] + SP @ G
+                qv1[:n] = free[:n] + P[:n] @ (G - 0.5 * (Dr @ (v0 + qv1[n:])))
+            qv0 = qv1
+            q0, v0 = qv1[:n], qv1[n:]
+        x[:] = qv0
 
     # ------------------------------------------------------------------------------------ measurement
 
@@ -646,16 +725,17 @@ def build_large_motion_plant(model: Any, dt: float | None = None) -> LargeMotion
     ops = [("link", done[[x.sub for x in links].index(obj.sub)]) if kind == "link" else (kind, obj)
            for kind, obj in ops]
     links = done
-    # Elastic stiffness and modal damping on the modal coordinates only.
+    # Elastic stiffness and modal damping 2 zeta omega on the modal coordinates only (the rigid coordinates
+    # first in the modes of the step, see LargeMotionPlant.linear_modes).
     Kd = np.zeros(n)
-    Dd = np.zeros(n)
     om = np.zeros(n)
     ze = np.zeros(n)
     for L in links:
         om[L.cols] = L.modes.omega
         Kd[L.cols] = L.modes.omega**2
         ze[L.cols] = float(cfg.zeta)
-        Dd[L.cols] = 2.0 * float(cfg.zeta) * L.modes.omega
+    perm = np.concatenate((np.flatnonzero(Kd == 0.0), np.flatnonzero(Kd > 0.0))).astype(np.intp)
+    n_rigid = int(np.count_nonzero(Kd == 0.0))
 
     # Inputs, in the order of vdcgraph.graph.signals.input_signals.
     sig_in = input_signals(model)
@@ -706,6 +786,7 @@ def build_large_motion_plant(model: Any, dt: float | None = None) -> LargeMotion
         coordinate_names=tuple(names), sensor_names=tuple(s.name for s in sig_out),
         input_names=tuple(s.name for s in sig_in), omega=om, zeta=ze, assembly=asm,
         _n=n, _n_ports=len(a_rows), _root=root, _ops=tuple(ops), _links=tuple(links), _bodies=tuple(bodies),
-        _joints=tuple(joints), _a=a, _K=Kd, _D=Dd, _inputs=tuple(inputs), _sensors=tuple(sensors),
+        _joints=tuple(joints), _a=a, _K=Kd, _n_rigid=n_rigid, _perm=perm, _iperm=np.argsort(perm).astype(np.intp),
+        _D=2.0 * ze * om, _rigid_mask=Kd == 0.0, _inputs=tuple(inputs), _sensors=tuple(sensors),
         _ws_A=np.zeros((len(a_rows), 2, n)), _ws_qv=np.zeros((2, n)),
     )
