@@ -195,39 +195,42 @@ class LargeMotionPlant:
 
     def _frames(self, q: NDArray[np.float64], v: NDArray[np.float64]) -> _Frames:
         npt = self._n_ports
-        o = np.zeros((npt, 2))
-        ot = np.zeros((npt, 2))
-        phi = self._a @ q
-        omega = self._a @ v
+        # Plain floats through the recursion (numpy's per-call cost dominates at these sizes).
+        ox = [0.0] * npt
+        oy = [0.0] * npt
+        vx = [0.0] * npt
+        vy = [0.0] * npt
+        qv = np.stack((q, v))
+        phi, omega = (qv @ self._a.T).tolist()
         port, cx, cy, _ = self._root
         if cx >= 0:
-            o[port] = q[cx], q[cy]
-            ot[port] = v[cx], v[cy]
-        for op in self._ops:
-            kind, obj = op
+            ox[port], oy[port], vx[port], vy[port] = float(q[cx]), float(q[cy]), float(v[cx]), float(v[cy])
+        for kind, obj in self._ops:
             if kind == "link":
                 L: _Link = obj
-                p = L.port_in
+                p, t = L.port_in, L.port_out
                 c, s = math.cos(phi[p]), math.sin(phi[p])
-                eta, etat = q[L.cols], v[L.cols]
-                r0, r1 = L.sign * L.modes.length, float(L.modes.tip @ eta)
-                wt = float(L.modes.tip @ etat)
-                Rr = np.array([c * r0 - s * r1, s * r0 + c * r1])
-                o[L.port_out] = o[p] + Rr
-                ot[L.port_out] = ot[p] + omega[p] * np.array([-Rr[1], Rr[0]]) + wt * np.array([-s, c])
+                r0 = L.sign * L.modes.length
+                r1, wt = (qv[:, L.c0:L.c1] @ L.modes.tip).tolist()
+                Rx, Ry = c * r0 - s * r1, s * r0 + c * r1
+                w = omega[p]
+                ox[t], oy[t] = ox[p] + Rx, oy[p] + Ry
+                vx[t], vy[t] = vx[p] - w * Ry - wt * s, vy[p] + w * Rx + wt * c
             elif kind == "joint":
                 J: _Joint = obj
-                o[J.port_out] = o[J.port_in]
-                ot[J.port_out] = ot[J.port_in]
+                a, b = J.port_in, J.port_out
+                ox[b], oy[b], vx[b], vy[b] = ox[a], oy[a], vx[a], vy[a]
             else:
                 B: _Body = obj
                 p = B.port_in
                 c, s = math.cos(phi[p]), math.sin(phi[p])
+                w = omega[p]
                 for pt, off in B.ports_out:
-                    Rr = np.array([c * off, s * off])
-                    o[pt] = o[p] + Rr
-                    ot[pt] = ot[p] + omega[p] * np.array([-Rr[1], Rr[0]])
-        return _Frames(o=o, phi=phi, ot=ot, omega=omega)
+                    Rx, Ry = c * off, s * off
+                    ox[pt], oy[pt] = ox[p] + Rx, oy[p] + Ry
+                    vx[pt], vy[pt] = vx[p] - w * Ry, vy[p] + w * Rx
+        return _Frames(o=np.column_stack((ox, oy)), phi=np.asarray(phi), ot=np.column_stack((vx, vy)),
+                       omega=np.asarray(omega))
 
     # ---------------------------------------------------------------------------------------- dynamics
 
@@ -508,30 +511,31 @@ class LargeMotionPlant:
         n = self._n
         q, v = x[:n], x[n:]
         fr = self._frames(q, v)
-        out = np.empty(len(self._sensors))
+        o, ot, phi, omega = fr.o.tolist(), fr.ot.tolist(), fr.phi.tolist(), fr.omega.tolist()
+        out = [0.0] * len(self._sensors)
         for i, (kind, arg) in enumerate(self._sensors):
             if kind == "zero":
-                out[i] = 0.0
-            elif kind == "modal":  # arg: (cols, weights, from velocity?)
-                cols, wts, rate = arg
-                out[i] = float(wts @ (v[cols] if rate else q[cols]))
+                continue
+            if kind == "modal":  # arg: (c0, c1, weights, from velocity?)
+                c0, c1, wts, rate = arg
+                out[i] = float(wts @ (v[c0:c1] if rate else q[c0:c1]))
             elif kind == "coord":
-                out[i] = x[arg]
+                out[i] = float(x[arg])
             elif kind == "px":
-                out[i] = fr.o[arg, 0]
+                out[i] = o[arg][0]
             elif kind == "py":
-                out[i] = fr.o[arg, 1]
+                out[i] = o[arg][1]
             elif kind == "phi":
-                out[i] = fr.phi[arg]
+                out[i] = phi[arg]
             elif kind == "omega":
-                out[i] = fr.omega[arg]
+                out[i] = omega[arg]
             elif kind in ("vx", "vy"):
-                c, s = math.cos(fr.phi[arg]), math.sin(fr.phi[arg])
-                vx, vy = fr.ot[arg]
+                c, s = math.cos(phi[arg]), math.sin(phi[arg])
+                vx, vy = ot[arg]
                 out[i] = c * vx + s * vy if kind == "vx" else -s * vx + c * vy
             else:
                 raise AssertionError(kind)
-        return out
+        return np.array(out)
 
     def energy(self, x: NDArray[np.float64]) -> float:
         """Kinetic plus strain energy [J]."""
@@ -771,7 +775,8 @@ def build_large_motion_plant(model: Any, dt: float | None = None) -> LargeMotion
             if qn in ("y0", "yp0"):
                 sensors.append(("zero", None))  # the tangent frame: w(0) = w'(0) = 0 by construction
             else:
-                sensors.append(("modal", (L.cols, L.modes.tip if qn == "yl" else L.modes.tip_slope, False)))
+                sensors.append(("modal", (int(L.cols[0]), int(L.cols[-1]) + 1,
+                                          L.modes.tip if qn == "yl" else L.modes.tip_slope, False)))
         elif sub.type == "revolute_joint":
             c = names.index(f"{sub.name}.q")
             sensors.append(("coord", c if qn == "q" else n + c))

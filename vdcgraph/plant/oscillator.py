@@ -18,6 +18,7 @@ from dataclasses import dataclass
 
 import numpy as np
 from numpy.typing import NDArray
+from scipy.linalg import lapack
 
 __all__ = ["OscillatorStep", "oscillator_step", "split_modes"]
 
@@ -139,16 +140,22 @@ def split_modes(M: NDArray[np.float64], k_elastic: NDArray[np.float64], n_rigid:
     Phi = np.zeros((n, n))
     om = np.zeros(n)
     s = 1.0 / np.sqrt(k_elastic)
+    # LAPACK directly: numpy.linalg's checks cost more than these small factorizations.
     if r:
-        Lr = np.linalg.cholesky(M[:r, :r])
-        Phi[:r, :r] = np.linalg.inv(Lr).T
+        c, info = lapack.dpotrf(M[:r, :r], lower=1)  # M_rr = L L^T
+        Linv, info2 = lapack.dtrtri(c, lower=1)
+        if info or info2:
+            raise np.linalg.LinAlgError("mass matrix of the rigid coordinates is not positive definite")
+        Phi[:r, :r] = np.tril(Linv).T
         if r < n:
-            R = np.linalg.solve(M[:r, :r], M[:r, r:])
+            R, _ = lapack.dpotrs(c, M[:r, r:], lower=1)
             Ms = M[r:, r:] - M[r:, :r] @ R
     elif r < n:
         Ms = M
     if r < n:
-        mu, chi = np.linalg.eigh(s[:, None] * Ms * s[None, :])
+        mu, chi, info = lapack.dsyevd(s[:, None] * Ms * s[None, :])
+        if info or mu[0] <= 0.0:
+            raise np.linalg.LinAlgError("mass matrix of the elastic coordinates is not positive definite")
         w = 1.0 / np.sqrt(mu)
         Psi = chi * (s[:, None] * w[None, :])
         Phi[r:, r:] = Psi
