@@ -176,6 +176,44 @@ def test_linearized_spectrum_equals_small_motion_plant(robot, tmp_path):
     assert np.abs(np.sort(om[om > 1e-6 * flex_lin[0]]) / flex_lin - 1.0).max() < 1e-8
 
 
+@pytest.mark.parametrize("robot", ["two_link", "spacecraft.yaml"])
+def test_compiled_kernels_equal_the_numpy_reference(robot, tmp_path, monkeypatch):
+    """The numba kernels (vdcgraph/plant/large_motion_kernel.py) and the numpy reference: the dynamics to
+    round-off, the propagator to the eigensolvers' round-off, 200 steps to the iteration's tolerance."""
+    import vdcgraph.plant.large_motion as lm
+
+    if robot == "two_link":
+        path = tmp_path / "two_link.yaml"
+        path.write_text(TWO_LINK.replace("EI_scale: 1.0e6, link_modes: 3", "zeta: 0.01"))
+        model = vdcgraph.load_robot(path)
+    else:
+        model = vdcgraph.load_robot(ROBOTS / robot).with_overrides(controller={"type": "open_loop"},
+                                                                  plant={"model": "large_motion"})
+    fast = lm.build_large_motion_plant(model, compiled=True)
+    ref = lm.build_large_motion_plant(model, compiled=False)
+    assert fast.compiled and not ref.compiled
+    monkeypatch.setattr(lm, "_NEWTON_TOL", 1e-13)
+    n = fast.n_coordinates
+    x = fast.initial_state()
+    x[n:][fast._rigid_mask] = 0.5  # every base freedom and joint under way [m/s, rad/s]
+    y = x.copy()
+    u = np.full(len(fast.input_names), 0.3)
+    for k in range(200):
+        if k % 50 == 0:  # along the way, in motion
+            for a, b in zip(fast.dynamics(x[:n], x[n:]), ref.dynamics(x[:n], x[n:])):
+                np.testing.assert_allclose(a, b, rtol=0, atol=1e-13 * max(np.abs(b).max(), 1.0))
+            M = ref.dynamics(x[:n], x[n:])[0]
+            fast._cache.clear()
+            ref._cache.clear()
+            # (Dr = D - its modal diagonal: to round-off of D itself)
+            for a, b in zip(fast._propagator(M, 2.5e-4), ref._propagator(M, 2.5e-4)):
+                np.testing.assert_allclose(a, b, rtol=0, atol=1e-9 * max(np.abs(b).max(), np.abs(ref._D).max()))
+        fast.step(x, u)
+        ref.step(y, u)
+    assert np.abs(y[n:][~ref._rigid_mask]).max() > 1e-3  # it moved and deflected
+    np.testing.assert_allclose(x, y, rtol=0, atol=1e-8 * np.abs(y).max())  # measured 1.9e-9
+
+
 # ------------------------------------------------------------------------------------- rigid limit
 
 TWO_LINK = """

@@ -163,6 +163,7 @@ class LargeMotionPlant:
     _D: NDArray[np.float64] = field(default_factory=lambda: np.zeros(0))  # diagonal damping 2 zeta omega
     _rigid_mask: NDArray[np.bool_] = field(default_factory=lambda: np.zeros(0, dtype=bool))  # K == 0
     _cache: dict[str, Any] = field(default_factory=dict)  # the last propagator (see _propagator)
+    _kernel: Any = None  # packed arrays of the compiled kernels (None: the numpy reference)
     _inputs: tuple[tuple[str, int], ...] = ()  # (kind, port or coordinate) per input
     _sensors: tuple[tuple[str, Any], ...] = ()
     _ws_A: NDArray[np.float64] = field(default_factory=lambda: np.zeros((0, 2, 0)))  # workspace
@@ -234,9 +235,25 @@ class LargeMotionPlant:
 
     # ---------------------------------------------------------------------------------------- dynamics
 
+    @property
+    def compiled(self) -> bool:
+        """Whether the dynamics and the propagator run as compiled kernels
+        (:mod:`vdcgraph.plant.large_motion_kernel`) rather than the numpy reference."""
+        return self._kernel is not None
+
     def dynamics(self, q: NDArray[np.float64], v: NDArray[np.float64]
                  ) -> tuple[NDArray[np.float64], NDArray[np.float64], NDArray[np.float64]]:
-        """Mass matrix, velocity terms and input matrix at ``(q, v)``.
+        """Mass matrix, velocity terms and input matrix at ``(q, v)`` (see :meth:`dynamics_numpy`)."""
+        if self._kernel is not None:
+            from vdcgraph.plant import large_motion_kernel
+
+            return large_motion_kernel.dynamics(np.ascontiguousarray(q, dtype=float),
+                                                np.ascontiguousarray(v, dtype=float), *self._kernel)
+        return self.dynamics_numpy(q, v)
+
+    def dynamics_numpy(self, q: NDArray[np.float64], v: NDArray[np.float64]
+                       ) -> tuple[NDArray[np.float64], NDArray[np.float64], NDArray[np.float64]]:
+        """Mass matrix, velocity terms and input matrix at ``(q, v)``: the pure-numpy reference.
 
         Returns
         -------
@@ -406,6 +423,14 @@ class LargeMotionPlant:
         key = self._cache.get("key")
         if key is not None and key[0] == hs and np.array_equal(key[1], M0):
             return self._cache["value"]
+        if self._kernel is not None:
+            from vdcgraph.plant import large_motion_kernel
+
+            F, P, Dr, S, damped = large_motion_kernel.propagator(
+                M0, self._perm, self._n_rigid, self._K[self._perm[self._n_rigid:]], self._D, hs)
+            value = (F, P, Dr, S) if damped else (F, P, None, None)
+            self._cache.update(key=(hs, M0.copy()), value=value)
+            return value
         n = self._n
         Phi, om = self.linear_modes(M0)
         W = Phi.T @ M0  # Phi^-1
@@ -598,7 +623,7 @@ class LargeMotionPlant:
 # ------------------------------------------------------------------------------------------- compile
 
 
-def build_large_motion_plant(model: Any, dt: float | None = None) -> LargeMotionPlant:
+def build_large_motion_plant(model: Any, dt: float | None = None, compiled: bool | None = None) -> LargeMotionPlant:
     """Compile the large-motion plant of a robot model (``plant.model: large_motion``).
 
     Parameters
@@ -608,6 +633,10 @@ def build_large_motion_plant(model: Any, dt: float | None = None) -> LargeMotion
         ``centrifugal_stiffening``, ``EI_scale``, ``rho_scale``.
     dt : float, optional
         Hold period [s]; default ``model.simulation.dt``.
+    compiled : bool, optional
+        Run the dynamics and the propagator as numba kernels (:mod:`vdcgraph.plant.large_motion_kernel`;
+        the same arithmetic, about ten times faster) or as the numpy reference. Default: compiled when
+        numba can be imported.
     """
     from vdcgraph.plant.assembly import assemble
 
@@ -786,7 +815,7 @@ def build_large_motion_plant(model: Any, dt: float | None = None) -> LargeMotion
                     "omega": "omega"}[qn]
             sensors.append((kind, pt))
 
-    return LargeMotionPlant(
+    plant = LargeMotionPlant(
         dt=dt, substeps=int(cfg.substeps), centrifugal_stiffening=bool(cfg.centrifugal_stiffening),
         coordinate_names=tuple(names), sensor_names=tuple(s.name for s in sig_out),
         input_names=tuple(s.name for s in sig_in), omega=om, zeta=ze, assembly=asm,
@@ -795,3 +824,15 @@ def build_large_motion_plant(model: Any, dt: float | None = None) -> LargeMotion
         _D=2.0 * ze * om, _rigid_mask=Kd == 0.0, _inputs=tuple(inputs), _sensors=tuple(sensors),
         _ws_A=np.zeros((len(a_rows), 2, n)), _ws_qv=np.zeros((2, n)),
     )
+    if compiled is None:
+        try:  # numba and its LLVM may also fail to load for want of memory: then numpy it is
+            import numba  # noqa: F401
+        except (ImportError, OSError, MemoryError):
+            compiled = False
+        else:
+            compiled = True
+    if compiled:
+        from vdcgraph.plant import large_motion_kernel
+
+        plant = dataclasses.replace(plant, _kernel=large_motion_kernel.pack(plant))
+    return plant
