@@ -485,6 +485,21 @@ class LargeMotionPlant:
         M0, hp, Bp = self.dynamics(qp, np.where(rig, v0, 0.0))
         F, P, Dr, S = self._propagator(M0, hs)
         G = Bp @ u - hp  # all but the damping remainder -Dr v_m
+        if self._kernel is not None:
+            from vdcgraph.plant import large_motion_kernel
+
+            damped = Dr is not None
+            z = np.zeros((n, n))
+            out, ok = large_motion_kernel.iterate(
+                np.ascontiguousarray(x, dtype=float), np.ascontiguousarray(u, dtype=float), M0, G, F, P,
+                Dr if damped else z, S if damped else z, damped, hs, self.substeps, _NEWTON_TOL, _NEWTON_MAX,
+                _RHO_FLOOR, self._kernel)
+            if not ok:
+                raise FloatingPointError(f"large-motion plant: the step did not converge in {_NEWTON_MAX} "
+                                         "iterations (the motion is too violent for the control period; raise "
+                                         "plant.substeps)")
+            x[:] = out
+            return
         rho = 1.0  # contraction factor of the iteration as last observed in this period
         qv0 = x.copy()
         if Dr is not None:

@@ -327,3 +327,56 @@ def propagator(M0: NDArray[np.float64], perm: NDArray[np.int64], n_rigid: int, k
             Dr[i, i] += D[i]
         S = np.linalg.inv(np.eye(n) + 0.5 * (P[n:] @ Dr))
     return F, P, Dr, S, damped
+
+
+@numba.njit(**_JIT)
+def iterate(x: NDArray[np.float64], u: NDArray[np.float64], M0: NDArray[np.float64], G0: NDArray[np.float64],
+            F: NDArray[np.float64], P: NDArray[np.float64], Dr: NDArray[np.float64], S: NDArray[np.float64],
+            damped: bool, hs: float, substeps: int, tol: float, maxit: int, rho_floor: float, packed: Packed
+            ) -> tuple[NDArray[np.float64], bool]:
+    """The substeps of ``LargeMotionPlant.step`` after its propagator: (new state, converged?)."""
+    n = M0.shape[0]
+    G = G0.copy()
+    rho = 1.0
+    qv0 = x.copy()
+    Pv = np.ascontiguousarray(P[n:])
+    Pq = np.ascontiguousarray(P[:n])
+    SP = S @ Pv
+    qv1 = np.empty(2 * n)
+    for _ in range(substeps):
+        q0 = qv0[:n].copy()
+        v0 = qv0[n:].copy()
+        free = F @ qv0
+        if damped:
+            free[n:] = S @ (free[n:] - 0.5 * (Pv @ (Dr @ v0)))
+        prev = math.inf
+        ok = False
+        for _it in range(maxit):
+            if damped:
+                qv1[n:] = free[n:] + SP @ G
+                qv1[:n] = free[:n] + Pq @ (G - 0.5 * (Dr @ (v0 + qv1[n:])))
+            else:
+                qv1[:] = free + P @ G
+            q1 = qv1[:n]
+            v1 = qv1[n:]
+            M, h, Bm = dynamics(0.5 * (q0 + q1), 0.5 * (v0 + v1), *packed)
+            Gn = Bm @ u - h - (M - M0) @ ((v1 - v0) / hs)
+            dG = Gn - G
+            G = Gn
+            dv = (SP if damped else Pv) @ dG
+            d = math.sqrt(dv @ dv)
+            if prev < math.inf and prev > 0.0:
+                rho = max(d / prev, rho_floor)
+            if min(d, rho * d) <= tol * (1.0 + math.sqrt(v1 @ v1)):
+                ok = True
+                break
+            prev = d
+        if not ok:
+            return qv0, False
+        if damped:
+            qv1[n:] = free[n:] + SP @ G
+            qv1[:n] = free[:n] + Pq @ (G - 0.5 * (Dr @ (v0 + qv1[n:])))
+        else:
+            qv1[:] = free + P @ G
+        qv0 = qv1.copy()
+    return qv0, True
