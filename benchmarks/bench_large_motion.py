@@ -8,8 +8,9 @@ Cost: one link (robots/pivot_large_openloop.yaml) and two links (two 0.75 m Syst
 elbow, both driven by cosine torques: with no restoring force the arm swings and turns over, a large motion),
 20 elements and 8 modes per link; the time of one ``plant.step`` plus one ``plant.measure`` is the min /
 median wall time and the min CPU time over repeats of 300 moving steps (on a shared machine the CPU time is
-what an unloaded core takes). Goal: 60 s of the two-link arm in under 20 s on one core. BLAS is held to one
-thread (the matrices are small; threads only add overhead).
+what an unloaded core takes), for the compiled kernels (numba) and the numpy reference, at 4 substeps (the
+default) and 1. Goal: 60 s of the two-link arm in under 20 s on one core. BLAS is held to one thread (the
+matrices are small; threads only add overhead).
 """
 
 from __future__ import annotations
@@ -61,11 +62,13 @@ def two_link_model(tmp: Path):
     return vdcgraph.load_robot(path)
 
 
-def step_cost(model, repeats: int = 7, steps: int = 300) -> tuple[float, float, float]:
+def step_cost(model, repeats: int = 7, steps: int = 300, compiled: bool = True) -> tuple[float, float, float]:
     """(min, median) wall time and min CPU time of one step + measure [s], in motion (after 1 s of the
     open-loop input). On a shared machine the CPU time (``time.process_time``) is what an unloaded core
     would take; the wall time includes waiting for the CPU."""
-    plant = build_plant(model)
+    from vdcgraph.plant.large_motion import build_large_motion_plant
+
+    plant = build_large_motion_plant(model, compiled=compiled)
     x = plant.initial_state()
     u = np.zeros(len(plant.input_names))
     u[0] = 0.3
@@ -85,16 +88,22 @@ def step_cost(model, repeats: int = 7, steps: int = 300) -> tuple[float, float, 
 def cost(tmp: Path) -> None:
     one = vdcgraph.load_robot(ROOT / "robots" / "pivot_large_openloop.yaml")
     two = two_link_model(tmp)
-    print("cost per control step (step + measure), 20 elements and 8 modes per link, 4 substeps:")
-    for label, model in (("one link", one), ("two links", two)):
-        lo, med, cpu = step_cost(model)
-        print(f"  {label:10s} wall min {lo * 1e6:7.1f} us, median {med * 1e6:7.1f} us;  CPU min {cpu * 1e6:7.1f} us")
-    t0, c0 = time.perf_counter(), time.process_time()
-    r = vdcgraph.simulate(two)
-    wall, cpu = time.perf_counter() - t0, time.process_time() - c0
-    print(f"60 s of the two-link arm: {wall:.1f} s wall, {cpu:.1f} s CPU (goal < 20 s); tip travelled up to "
-          f"{r.summary['max_tip_travel']:.3f} m, shoulder range {np.ptp(r['shoulder.phi']):.2f} rad, elbow range "
-          f"{np.ptp(r['elbow.q']):.2f} rad, peak elbow rate {np.abs(r['elbow.qd']).max():.2f} rad/s")
+    print("cost per control step (step + measure), 20 elements and 8 modes per link:")
+    for substeps in (4, 1):
+        for compiled in (True, False):
+            for label, model in (("one link", one), ("two links", two)):
+                lo, med, cpu = step_cost(model.with_overrides(plant={"substeps": substeps}), compiled=compiled)
+                kind = "numba" if compiled else "numpy"
+                print(f"  {substeps} substeps {kind} {label:10s} wall min {lo * 1e6:7.1f} us, median "
+                      f"{med * 1e6:7.1f} us;  CPU min {cpu * 1e6:7.1f} us")
+    for substeps in (4, 1):
+        t0, c0 = time.perf_counter(), time.process_time()
+        r = vdcgraph.simulate(two.with_overrides(plant={"substeps": substeps}))
+        wall, cpu = time.perf_counter() - t0, time.process_time() - c0
+        print(f"60 s of the two-link arm at {substeps} substeps: {wall:.1f} s wall, {cpu:.1f} s CPU (goal < 20 s); "
+              f"tip travelled up to {r.summary['max_tip_travel']:.3f} m, shoulder range "
+              f"{np.ptp(r['shoulder.phi']):.2f} rad, elbow range {np.ptp(r['elbow.q']):.2f} rad, peak elbow rate "
+              f"{np.abs(r['elbow.qd']).max():.2f} rad/s")
     print(f"(load average while measuring: {', '.join(f'{v:.1f}' for v in os.getloadavg())})")
 
 
@@ -119,8 +128,8 @@ def accuracy() -> None:
     cols = ("theta0", "xl", "yl", "thetal", "wl")
     print("error against Exudyn / max|signal| (pivot quarter turn, 3 s):")
     print(f"  {'modes':>5s} {'substeps':>8s} {'torque':>9s} " + " ".join(f"{c:>9s}" for c in cols))
-    for modes, sub, mid in ((8, 4, False), (8, 4, True), (2, 16, True), (4, 16, True), (8, 16, True),
-                            (12, 16, True), (8, 1, True), (8, 2, True), (8, 8, True)):
+    for modes, sub, mid in ((8, 4, False), (8, 4, True), (8, 1, False), (8, 1, True), (8, 2, True),
+                            (8, 16, True), (2, 4, True), (4, 4, True), (12, 4, True), (16, 4, True)):
         err, _ = _errors({"link_modes": modes, "substeps": sub}, mid)
         hold = "midpoint" if mid else "zoh"
         print(f"  {modes:5d} {sub:8d} {hold:>9s} " + " ".join(f"{err[c]:9.2e}" for c in cols))

@@ -95,7 +95,7 @@ def test_small_motion_limit_equals_linear_plant():
     lin = _drive(build_plant(model.with_overrides(plant={"model": "small_motion"})), u)
     for col, (b, s) in _small_pairs(big, lin).items():
         err = _rel(b, s)
-        assert err < 1e-4, (col, err)  # measured 2e-9 (angles), 4e-7 (tip y: l sin theta), 1.4e-6 (w(l))
+        assert err < 1e-4, (col, err)  # measured 9e-10 (base angle), 4e-7 (tip y: l sin theta), 4e-7 (w(l))
         if col not in ("xl", "yl"):  # l sin(theta0) and l cos(theta0) do not scale; angles and deflection do
             assert _rel(s, 1e-3 * ref[col]) < 5e-3, col
 

@@ -30,10 +30,13 @@ joint's angle; every frame angle is a *linear* function of them. The equations o
 d'Alembert's principle in each body's frame: M(q) q_tt = B(q) u - K q - D q_t - h(q, q_t), with h the
 centrifugal and Coriolis terms. Modal damping 2 zeta omega on every elastic coordinate.
 
-Integration: the implicit midpoint rule with ``substeps`` equal steps per control period, the input held
-(zero-order hold), solved by a simplified Newton iteration whose matrix M + h/2 D + h^2/4 K is exact for
-the linear elastic part; iterated to a relative tolerance of 1e-8. It is second order, A-stable (the stiff
-high modes stay bounded), and conserves the energy of the linear part exactly.
+Integration: ``substeps`` equal steps per control period with the input held (zero-order hold). The linear
+part of the dynamics (mass matrix M0 frozen per period, K, the modal diagonal of the damping) is integrated
+exactly in its modes, the modal zero-order hold of :mod:`vdcgraph.plant.oscillator`; the rest (velocity
+terms, the change of M, inputs through B(q)) is held at its midpoint value, by fixed-point iteration to a
+relative tolerance of 1e-8. Exact for a linear plant whatever the stiffness, the implicit midpoint rule for
+the rigid coordinates (second order). The dynamics and the step run as numba kernels
+(:mod:`vdcgraph.plant.large_motion_kernel`) when numba imports; this module is their numpy reference.
 """
 
 from __future__ import annotations
