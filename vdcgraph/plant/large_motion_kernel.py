@@ -24,6 +24,7 @@ __all__ = ["Packed", "dynamics", "pack", "propagator"]
 _JIT = {"cache": True, "nogil": True, "fastmath": False}
 
 Packed = tuple[Any, ...]
+_OP_CODES = {"link": 0, "joint": 1, "body": 2}  # the op tags of LargeMotionPlant._ops
 
 
 def pack(plant: Any) -> Packed:
@@ -31,24 +32,14 @@ def pack(plant: Any) -> Packed:
     links = plant._links
     kmax = max([L.c1 - L.c0 for L in links], default=1)
     nl = max(len(links), 1)
-    lk = {L.sub: i for i, L in enumerate(links)}
+    # Each op of the recursion as (kind code, input port, output port, row in its kind's table); the kind
+    # codes are the plant's own op tags (a link, a joint, a rigid body), not subsystem types.
+    rows = {id(L): i for i, L in enumerate(links)} | {id(B): i for i, B in enumerate(plant._bodies)}
+    op_kind = [_OP_CODES[kind] for kind, _ in plant._ops]
+    op_in = [obj.port_in for _, obj in plant._ops]
+    op_out = [getattr(obj, "port_out", -1) for _, obj in plant._ops]
+    op_ref = [rows.get(id(obj), -1) for _, obj in plant._ops]
     bodies = plant._bodies
-    bk = {B.sub: i for i, B in enumerate(bodies)}
-    op_kind, op_in, op_out, op_ref = [], [], [], []
-    for kind, obj in plant._ops:
-        if kind == "link":
-            op_kind.append(0)
-            op_out.append(obj.port_out)
-            op_ref.append(lk[obj.sub])
-        elif kind == "joint":
-            op_kind.append(1)
-            op_out.append(obj.port_out)
-            op_ref.append(-1)
-        else:
-            op_kind.append(2)
-            op_out.append(-1)
-            op_ref.append(bk[obj.sub])
-        op_in.append(obj.port_in)
     li = np.zeros((nl, 3), dtype=np.int64)  # c0, c1, tip_read
     lf = np.zeros((nl, 5))  # sign, length, mass, Sx, Jx
     lv = np.zeros((nl, 3, kmax))  # s, xs, tip
