@@ -9,7 +9,7 @@ import numpy as np
 import pytest
 
 import vdcgraph
-from vdcgraph.analysis.audit import audit, audit_run_dir
+from vdcgraph.analysis.audit import TOLERANCES, audit, audit_run_dir
 from vdcgraph.control import build_controller, compile_linear
 from vdcgraph.errors import ConfigError
 
@@ -247,3 +247,26 @@ def test_system2_robust_warns_have_the_causes_they_name():
     assert abs(b["zoh_J"]) < 0.6 * abs(a["zoh_J"])
     assert b["law_ratio"] == pytest.approx(a["law_ratio"], rel=0.1) and a["law_ratio"] > 0.02
     assert a["law_identity_error"] < 1e-6
+
+
+def test_damping_paths_are_an_active_term_of_the_base_port():
+    """system1_damped (two band-pass paths on the base's channels, docs/damping.md): the audit subtracts the paths'
+    output d in the base law's identity (F_r - F = -(k e + d)) and books -int (V_r - V) . d dt as the paths' own
+    energy; the cut and the budgets close as on system1_robust, and the work d does on the plant is the one the
+    simulation's summary reports (damping_energy, summed from the log by the damping module, not by the audit)."""
+    from vdcgraph.analysis.audit import evaluate_graph, record
+
+    model = vdcgraph.load_robot("system1_damped")
+    result, flows = record(model, 3.0)
+    checks, _, _ = evaluate_graph(flows)
+    by = {c.id: c for c in checks}
+    assert by["outer.base.T"].details["law_identity_error"] < 1e-6
+    for cid in ("cut.base.T->link.B", "cut.link.T->tip.B", "budget.link", "budget.tip"):
+        assert by[cid].verdict == "pass", by[cid].reason
+    path = by["damping.base.T"]
+    assert path.kind == "path" and abs(path.details["net_J"]) > 1e-3 * path.details["gross_J"] > 0.0
+    ref = result.summary["damping_energy"]
+    assert path.details["work_on_plant_J"] == pytest.approx(ref, rel=1e-3, abs=1e-3 * path.details["gross_J"])
+    # without the paths' booking the law's identity would be off by d, beyond its warn tolerance (1e-2): a fail
+    d = np.abs(result.series["damping.f_B"]).max()
+    assert d > 2 * TOLERANCES["base_law"]["warn"] * np.abs(result.series["f_B"] - result.series["f_Br"] - result.series["damping.f_B"]).max()

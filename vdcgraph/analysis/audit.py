@@ -248,11 +248,8 @@ def record(model: Any, duration: float | None = None, *, controller: Any = None,
     _check_audit_size(model, T)
     P, C = _prepare(model, controller, plant)
     if not is_graph_controller(C):
-        src = getattr(C, "source", C)
-        why = ("its damping paths (controller.damping) add commands the power-flow argument has no port for yet: "
-               "audit the robot without them" if hasattr(src, "block") and hasattr(src, "inner") else
-               f"got {type(src).__name__}")
-        raise ConfigError(f"{model.source_path or model.name}: the audit needs the graph solver's controller ({why})")
+        raise ConfigError(f"{model.source_path or model.name}: the audit needs the graph solver's controller "
+                          f"(got {type(getattr(C, 'source', C)).__name__})")
     try:
         rec = GraphRecorder(model, P, C, T, progress=progress)
     except NotImplementedError as exc:
@@ -443,6 +440,21 @@ def _phases(c: np.ndarray, t: np.ndarray, move_end: float | None) -> dict[str, d
     return out
 
 
+def _path_check(cid: str, item: str, c: np.ndarray, channels: Any = ()) -> Check:
+    """The energy a damping path (``controller.damping``) puts into the nu's at its port, ``-int (V_r - V) . d
+    dt`` per interval ``c``: reported with its sign, not judged. A path is an active element in parallel to the
+    VDC law, outside its passivity argument (docs/damping.md): the closed loop's stability with it rests on the
+    certificate over the plant set, so its check passes whatever its sign."""
+    net, gross = float(c.sum()), float(np.abs(c).sum())
+    on = f" ({', '.join(channels)})" if channels else ""
+    reason = (f"the damping paths{on} at {item} put {net:.3g} J into the nu's (gross {gross:.3g} J, "
+              f"{100 * net / gross if gross > 0 else 0.0:.3g} %): -int (V_r - V) . d dt, d the paths' held output. "
+              "An active term, booked as the paths' own (the law's identity and its port check exclude it); not part "
+              "of the passivity argument: stability with the paths rests on the certificate (vdcgraph stability).")
+    return Check(cid, "path", item, "pass", net / gross if gross > 0 else 0.0, {"pass": math.inf, "warn": math.inf},
+                 reason, {"net_J": net, "gross_J": gross, "scale_J": gross, "mechanism": "damping path"})
+
+
 def _outer_check(cid: str, item: str, what: str, c: np.ndarray, held: np.ndarray | None, tol: dict[str, float],
                  damping_J: float, filtered: bool = False, law_error: float | None = None,
                  gains: tuple[float, ...] = (), released: bool = False) -> Check:
@@ -582,7 +594,9 @@ def evaluate_graph(f: Any) -> tuple[list[Check], dict[str, np.ndarray], dict[str
     for j in f.joints:
         name = j["name"]
         dp = p[j["T"]] - p[j["B"]]  # p_B2 - p_T1: the joint's tip port is link 2's base, its base port link 1's tip
-        law = -j["k_q"] * j["e_q"] * (j["qd_r"] - j["qd"])
+        # a damping path on the joint's torque adds d to tau: its term -d (qd_r - qd) is the path's, not the law's
+        path_p = -j["d"] * (j["qd_r"] - j["qd"]) if j.get("d") is not None else None
+        law = -j["k_q"] * j["e_q"] * (j["qd_r"] - j["qd"]) + (0.0 if path_p is None else path_p)
         ideal = -j["k_q"] * (j["qd_r"] - j["qd"]) ** 2
         flow = float(np.max(np.abs(p[j["T"]]) + np.abs(p[j["B"]]))) or 1e-300
         err = float(np.abs(dp - law).max() / flow)
@@ -602,7 +616,9 @@ def evaluate_graph(f: Any) -> tuple[list[Check], dict[str, np.ndarray], dict[str
                              "qd_r_jets_vs_law_rad_s": jet, "qd_r_max_rad_s": float(np.abs(j["qd_r"]).max()),
                              "scale_J": float(np.sum(np.abs(p[j["T"]]) + np.abs(p[j["B"]])) * h)}))
         _named(checks[-1], "unexplained")  # a joint whose torque is not its law's
-        c = dp[:-1] * h  # energy the joint puts into the nu's per interval (left samples)
+        c = (dp if path_p is None else dp - path_p)[:-1] * h  # energy the joint's law puts into the nu's per interval
+        if path_p is not None:
+            checks.append(_path_check(f"damping.{name}", name, path_p[:-1] * h))
         gross = float(np.abs(c).sum())
         net = float(c.sum())
         cum = _cum(c)
@@ -723,6 +739,11 @@ def evaluate_graph(f: Any) -> tuple[list[Check], dict[str, np.ndarray], dict[str
     damping_J = float(sum(W[s_["damping"]].sum() for s_ in f.subsystems))
     for o in f.outer:
         c = o["sign"] * W[o["port"]] + o.get("stored", 0.0)
+        if o.get("path"):  # the damping paths' own work at this port: booked as theirs, the law checked without it
+            checks.append(_path_check(f"damping.{o['port']}", o["port"], W[o["path"]], o.get("path_channels", ())))
+            checks[-1].details["work_on_plant_J"] = float(W[f"{o['port']}.path_on_plant"].sum())
+            c = c - W[o["path"]]
+            series[f"W.{o['path']}"] = _cum(W[o["path"]])
         held = W.get(o["held"]) if o.get("held") else None
         checks.append(_outer_check(f"outer.{o['port']}", o["port"], o["what"], c, held, TOLERANCES["outer"], damping_J,
                                    filtered=bool(o.get("filtered")),

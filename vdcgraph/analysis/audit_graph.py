@@ -48,7 +48,24 @@ Array = NDArray[np.float64]
 
 
 def _source(controller: Any) -> Any:
-    return getattr(controller, "source", controller)
+    """The graph solver behind a controller: the compiled one's source, a damped one's inner solver (its
+    damping paths are an active term of the ports they act on: :func:`damping_paths`)."""
+    src = getattr(controller, "source", controller)
+    return getattr(src, "inner", src) if damping_paths(controller) else src
+
+
+def damping_paths(controller: Any) -> dict[str, str]:
+    """The damping paths of a controller (``controller.damping``, :mod:`vdcgraph.control.damping`): per
+    channel, the actuator input its output ``d`` is added to (``f_B``, ``m_B``, ``<joint>.tau``); none: {}.
+
+    In the power-flow argument a path is an *active* element at the port of its input: the command there is
+    the VDC law's plus ``d``, so ``F - F_r = -(k e + d)``; the audit subtracts ``d`` in the law's identity and
+    books ``-int (V_r - V) . d dt`` (the work of ``d`` on the velocity error) as the path's own energy."""
+    src = getattr(controller, "source", controller)
+    block = getattr(src, "block", None)
+    if block is None or not hasattr(src, "inner"):
+        return {}
+    return dict(zip(block.channels, block.inputs))
 
 
 class _Replay:
@@ -238,6 +255,7 @@ class GraphRecorder:
         self._Y = np.zeros((cap, len(plant.sensor_names))) if self.march else None
         self._b0 = 0  # the run's step of buffer row 0
         self._len = 0
+        self._ns = self.src.n_state  # the solver's state (a damped controller's filters follow it)
         self._a = 1  # first sample of the next block's flows
         self._s_prev: Array | None = None
         self._proj: dict[str, tuple[slice, Array]] = {}
@@ -259,13 +277,13 @@ class GraphRecorder:
         i = k - self._b0
         self._X[i] = x
         self._U[i] = u
-        self._S[i] = s
+        self._S[i] = s[: self._ns]
         if self.march:
             if self._s_prev is None:
-                self._s_prev = self.controller.initial_state(self.plant.measure(x))
+                self._s_prev = self.controller.initial_state(self.plant.measure(x))[: self._ns]
             self._SB[i] = self._s_prev
             self._Y[i] = y
-            self._s_prev = s.copy()
+            self._s_prev = s[: self._ns].copy()
         self._len = i + 1
         if self._len - self.m - self._a + self._b0 >= self.block + 8:
             self._flush(self._a + self.block)
@@ -903,9 +921,18 @@ def compute_graph_flows(model: Any, plant: Any, controller: Any, data: GraphData
     a = cut_actual[bname]
     dX = Q.dq @ a.LV.T  # exact port displacement increments
     Fb = (q @ a.AF.T + u @ a.CF.T)[:-1]
-    d = Fr_act[:-1] - Fb
-    W[f"{bname}.held"] = h * np.sum(Vr_act[:-1] * d, axis=1) - np.sum(dX * d, axis=1)
     W["plant.actuator_work"] = np.sum(dX * Fb, axis=1)
+    # Damping paths on the base's channels: their held outputs d are part of the command (and of Fb); the law's
+    # own view excludes them, and their work on the velocity error, -int (V_r - V) . d, is booked as theirs.
+    paths = damping_paths(controller)
+    zero_n = np.zeros(sl.stop - sl.start)
+    d_path = np.column_stack([L[f"damping.{c}"][sl] if paths.get(c) == i else zero_n
+                              for c, i in (("f_B", "f_B"), ("m_B", "m_B"))]) if paths else np.zeros((n - 2, 2))
+    d = Fr_act[:-1] - (Fb - d_path[:-1])
+    W[f"{bname}.held"] = h * np.sum(Vr_act[:-1] * d, axis=1) - np.sum(dX * d, axis=1)
+    if np.any(d_path):
+        W[f"{bname}.path_on_plant"] = np.sum(dX * d_path[:-1], axis=1)  # the work d does on the plant itself
+        W[f"{bname}.path"] = W[f"{bname}.path_on_plant"] - h * np.sum(Vr_act[:-1] * d_path[:-1], axis=1)
     # The base law's identity: F_r - F = -(k_fB e_f, k_mB e_m), the errors recomputed from the measurements.
     rm = src.root_meas
     errs = []
@@ -913,14 +940,16 @@ def compute_graph_flows(model: Any, plant: Any, controller: Any, data: GraphData
                                    ("base.m", L["ydp_r0"], L[src.sensor_names[rm[1]]], src.root_o, src.k_mB)):
         errs.append(k_ * replay(key, data.k0, h, vr, meas_, o_, src.base_pole, src.base_order))
     law_F = np.column_stack(errs)[sl]
-    applied = np.column_stack([L["f_B"] - L["f_Br"], L["m_B"] - L["m_Br"]])[sl]
+    applied = np.column_stack([L["f_B"] - L["f_Br"], L["m_B"] - L["m_Br"]])[sl] - d_path
     mask = np.array([base_sub.params.actuation == "free", base_sub.params.actuation != "clamped"])
     law_err = float(np.abs((applied - law_F)[:, mask]).max()) if mask.any() else 0.0
     law_mag = float(np.abs(applied[:, mask]).max()) if mask.any() else 0.0
     outer.append({"port": bname, "sign": 1.0, "what": f"base actuator ({base_sub.params.actuation})",
                   "held": f"{bname}.held", "filtered": src.base_pole is not None,
                   "gains": tuple(float(g) for g, m_ in zip((src.k_fB, src.k_mB), mask) if m_),
-                  "max_law_error": law_err, "max_law_magnitude": law_mag})
+                  "max_law_error": law_err, "max_law_magnitude": law_mag,
+                  "path": f"{bname}.path" if f"{bname}.path" in W else None,
+                  "path_channels": [c for c in ("f_B", "m_B") if paths.get(c) == c]})
     outer.append({"port": f"{ee.name}.B", "sign": -1.0, "what": "end effector (49)-(50)", "end_effector": ee.name,
                   "params": src.tip, "velocity_error": Vr_tip - vdm, "Fr": views[f"{ee.name}.B"].Fr,
                   "integrals": np.column_stack([L["int_ef"], L["int_em"]])[sl]})
@@ -969,6 +998,7 @@ def compute_graph_flows(model: Any, plant: Any, controller: Any, data: GraphData
                        "filtered": nd.pole is not None, "order": nd.order,
                        "qd_r": ji["qd_r"], "qd": ji["qd"], "tau": L[f"{nd.name}.tau"][sl],
                        "tau_r": L[f"{nd.name}.tau_r"][sl], "m_physics": ji["m_physics"],
-                       "qd_r_jet": qr_rate[sl, nd.j]})
+                       "qd_r_jet": qr_rate[sl, nd.j],
+                       "d": L[f"damping.{nd.name}"][sl] if nd.name in paths else None})
     return GraphFlows(t=data.t[sl], dt=h, nu=nu, W=W, p=p, ports=ports, cuts=cuts, subsystems=subsystems,
                       joints=joints, outer=outer, info=info)

@@ -88,7 +88,7 @@ class SampledFlows:
 
     def record(self, k: int, x: Array, s: Array, u: Array) -> None:
         """Keep the audit's row of step ``k`` (call after the controller's step, as its recorder is)."""
-        self._rows[k] = (x.copy(), u.copy(), s.copy())
+        self._rows[k] = (x.copy(), u.copy(), s[: self._src.n_state].copy())  # the solver's state
 
     def compute(self, k_end: int, series: Any) -> tuple[NDArray[np.int64], dict[str, Array]]:
         """The flows of every sampled step whose window ends before ``k_end`` and is not computed yet.

@@ -127,6 +127,9 @@ MEANING: dict[str, str] = {
     "outer": "an outer port (actuated base, end effector, free tip): the net energy it puts into the nu's over the "
              "run divided by its gross flow (<= 0: dissipative).",
     "joint": "a joint's damper: the net energy the law's term puts into the nu's divided by its gross flow.",
+    "path": "a damping path (controller.damping): the energy its output d puts into the nu's at its port, "
+            "-int (V_r - V) . d dt, divided by its gross flow; reported with its sign, not judged (an active term "
+            "outside the passivity argument: stability with the paths rests on the certificate).",
     "global": "sum of nu: its largest rise above nu(0) beyond what the budget and cut residuals allow, relative to "
               "the run's power scale.",
 }
