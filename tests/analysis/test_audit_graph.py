@@ -317,3 +317,45 @@ def test_live_flows_equal_the_audit_series(propagation):
     for n_ in names:
         want = np.asarray(rep.series[n_])[steps - 1]  # the audit's samples start at step 1
         assert np.abs(np.asarray(got[n_]) - want).max() <= 1e-9 * scale[n_[: n_.index(".") + 1]], n_
+
+
+def _blend_c7(t, start, duration, order):
+    """A rest-to-rest blend with seven continuous derivatives (degree 15: I_tau(8, 8)), in place of the septic."""
+    import math
+
+    t = np.asarray(t, dtype=float)
+    tau = np.clip((t - start) / duration, 0.0, 1.0)
+    x = np.polynomial.Polynomial([0.0, 1.0])
+    P = sum(math.comb(15, j) * x**j * (1 - x) ** (15 - j) for j in range(8, 16))
+    inside = (t > start) & (t < start + duration)
+    out = np.array([np.where(inside, P.deriv(n)(tau) / duration**n, 0.0) for n in range(order + 1)])
+    out[0] = np.where(inside, P(tau), (t >= start + duration).astype(float))
+    return out
+
+
+def test_chain10_base_cut_residual_is_the_trajectory_corners(monkeypatch):
+    """chain10 (series K = 2, a septic move of 5 s): the base cut and link 1's budget are beyond their pass
+    tolerance only through the intervals where the move starts and ends (the septic is C^3, the series field takes
+    the move's derivatives up to 2K = 4 in its value: it jumps there in one sample). The same move with a C^7
+    blend removes the cause: the cut passes on its own, its wrench mismatch 1.2 % -> below 0.1 %. (Measured
+    besides: link 1's budget with the C^7 blend at K = 2 is the series truncation, 3.9 %, 0.06 % at K = 3.)"""
+    import vdcgraph.analysis.audit_graph as ag
+    import vdcgraph.control.trajectory as tj
+    from vdcgraph.analysis.audit import TOLERANCES, evaluate_graph
+
+    model = vdcgraph.load_robot("chain10")
+    checks, _, _ = evaluate_graph(record(model, 5.2)[1])
+    by = {c.id: c for c in checks}
+    cut = by["cut.base.T->link1.B"]
+    assert cut.verdict == "warn" and cut.cause == "trajectory corners", cut.reason
+    assert cut.details["value_off_corners"] < TOLERANCES["cut_power"]["pass"]
+    assert cut.details["corner_times_s"] == pytest.approx([0.001, 4.997], abs=0.004)
+    assert by["budget.link1"].cause == "trajectory corners"
+    assert all(c.cause != "unexplained" for c in checks if c.verdict != "pass"), [c.id for c in checks if c.cause == "unexplained"]
+
+    monkeypatch.setattr(tj, "septic_jet", _blend_c7)
+    monkeypatch.setattr(ag, "REST_TO_REST_SMOOTHNESS", 7)
+    checks, _, _ = evaluate_graph(record(model, 5.2)[1])
+    smooth = {c.id: c for c in checks}["cut.base.T->link1.B"]
+    assert smooth.verdict == "pass" and smooth.details["wrench_rel_f"] < 1e-3 < cut.details["wrench_rel_f"]
+    assert all(c.cause != "trajectory corners" for c in checks)

@@ -85,6 +85,11 @@ CAUSES: dict[str, str] = {
                            "(a smaller dT)",
     "released tip values": "a free tip's F_rT = 0 is released by design: its required field's tip wrench is not "
                            "zero on the plant's mesh (no remedy needed)",
+    "trajectory corners": "where a rest-to-rest move starts and ends the desired motion is C^3, fewer derivatives "
+                          "than a series field of order K >= 2 takes (2K, 2K + 1 for its rate): the field jumps there "
+                          "in one sample, which the controller never differentiates but the check's interpolation "
+                          "sees as a one-interval impulse; away from those intervals the check passes (series_order 1 "
+                          "removes it, at the price of the series' own truncation)",
     "round-off": "the flows are below the run's numerical noise floor (1e-9 of its power scale)",
     "unexplained": "not one of the above: a broken law or a bug (investigate)",
 }
@@ -371,7 +376,7 @@ def _mesh_study(model: Any, duration: float | None, checks: list[Check], meta: d
         c.details["mesh_study"] = entry
         if ratio < 0.75 and c.verdict == "fail" and (c.kind == "budget" or w1 <= TOLERANCES["cut_wrench"]["warn"]):
             c.verdict = "warn"  # consistent in the limit: a resolution residual, not a broken law
-        if ratio < 0.75:
+        if ratio < 0.75 and c.cause != "trajectory corners":  # a corner's jump is not the mesh's
             _named(c, "spatial discretization")
             c.reason += (f" Mesh-dependent: at {what} the mismatch is {ratio:.2f} x this one "
                          f"(energy {a2:.3g} J vs {a1:.3g} J); refine the controller's discretization to shrink it.")
@@ -539,6 +544,7 @@ def evaluate_graph(f: Any) -> tuple[list[Check], dict[str, np.ndarray], dict[str
     numbers["physical_power_scale_J"] = physical
 
     # ---- per subsystem budgets (links and rigid bodies)
+    corner = W.get("trajectory.corner", np.zeros(f.t.size - 1)) > 0.5  # intervals at a corner of the motion
     scales: dict[str, float] = {}
     residuals: dict[str, np.ndarray] = {}
     for sub in f.subsystems:
@@ -558,6 +564,7 @@ def evaluate_graph(f: Any) -> tuple[list[Check], dict[str, np.ndarray], dict[str
             "time_discretization": float(np.abs(rest).max() / scale)}
         b = float(np.abs(res).max() / scale)
         v = _verdict(b, TOLERANCES["budget"])
+        b_smooth = _off_corners(res, corner, scale)
         what = "1/2 ed^T Ml ed + 1/2 e^T Kl e on the plant's Hermite space" if sub["kind"] == "link" else \
             "1/2 e^T M_B e, e = V_rB - V_B"
         reason = (f"nu ({what}) matches the integral of -s + p_B - sum p_T to {100 * b:.3g} % of the power scale "
@@ -582,6 +589,8 @@ def evaluate_graph(f: Any) -> tuple[list[Check], dict[str, np.ndarray], dict[str
                                "int_p_B_J": float(WB.sum()), "int_p_T_J": float(WT.sum()),
                                "int_minus_s_J": float(neg_s.sum()), "scale_J": scale}))
         _named(checks[-1], budget_cause)
+        if v != "pass" and _verdict(b_smooth, TOLERANCES["budget"]) == "pass":
+            _at_corners(checks[-1], b_smooth, f.t, corner)
         series[f"nu.{name}"] = nu
         series[f"budget.{name}.residual"] = res
         series[f"budget.{name}.rhs"] = _cum(rhs)
@@ -717,6 +726,13 @@ def evaluate_graph(f: Any) -> tuple[list[Check], dict[str, np.ndarray], dict[str
                                      "int_p_up_J": float(W[up].sum()), "int_p_down_J": float(W[dn].sum()),
                                      "scale_J": scale}))
         _named(checks[-1], ccause)
+        if v != "pass" and corner.any():
+            wr_s = max(float(X["max_dFr_smooth"][i] / mag[i]) for i in range(2))
+            pw_s = _off_corners(dW, corner, scale)
+            if _worst([_verdict(wr_s, TOLERANCES["cut_wrench"]), _verdict(pw_s, TOLERANCES["cut_power"]),
+                       _verdict(max(verr), TOLERANCES["cut_velocity"])]) == "pass":
+                checks[-1].details["wrench_rel_off_corners"] = wr_s
+                _at_corners(checks[-1], max(wr_s, pw_s), f.t, corner)
         for key in (up, dn):
             series[f"p.{key}"] = p[key]
             series[f"W.{key}"] = _cum(W[key])
@@ -801,6 +817,30 @@ def evaluate_graph(f: Any) -> tuple[list[Check], dict[str, np.ndarray], dict[str
                          "outer": [o["port"] for o in f.outer]}
     _noise_floor(checks, scale)
     return checks, series, numbers
+
+
+def _off_corners(res: np.ndarray, corner: np.ndarray, scale: float) -> float:
+    """A cumulated residual (per sample) without its increments in the intervals at the desired motion's
+    corners (:func:`~.audit_graph._corners`), relative to ``scale``."""
+    if not corner.any():
+        return float(np.abs(res - res[0]).max() / scale)
+    inc = np.diff(res)
+    return float(np.abs(_cum(np.where(corner, 0.0, inc))).max() / scale)
+
+
+def _at_corners(c: Check, off: float, t: np.ndarray, corner: np.ndarray) -> None:
+    """A check beyond its pass tolerance only through the intervals at the trajectory's corners: a warn whose
+    cause is named (:data:`CAUSES` "trajectory corners")."""
+    times = sorted({round(float(x), 3) for x in t[:-1][corner]})
+    groups = [x for i, x in enumerate(times) if i == 0 or x - times[i - 1] > 0.01]
+    c.verdict = "warn"
+    c.details["value_off_corners"] = off
+    c.details["corner_times_s"] = groups
+    c.reason += (f" Without the {int(corner.sum())} intervals at the corners of the desired motion (t = "
+                 f"{', '.join(f'{x:g}' for x in groups)} s: where the rest-to-rest move starts and ends) it is "
+                 f"{100 * off:.3g} %, a pass: the series field (order >= 2) takes derivatives of the move it does "
+                 "not have there and jumps in one sample.")
+    _named(c, "trajectory corners")
 
 
 def _noise_floor(checks: list[Check], run_scale: float) -> None:

@@ -673,6 +673,36 @@ def _quad_form(A: Array, M: Array) -> Array:
     return 0.5 * np.sum((A @ M) * A, axis=1)
 
 
+#: Continuous time derivatives of a rest-to-rest trajectory (the septic blend: position to jerk, C^3).
+REST_TO_REST_SMOOTHNESS = 3
+
+
+def _corners(src: Any, t: Array, h: float) -> tuple[Array, Array]:
+    """Samples and intervals next to a *corner* of the desired motion, where the series field jumps.
+
+    The series field of order K takes the desired tip motion's time derivatives up to 2K exactly (docs/theory.md
+    section 3b: y_r carries a^(2n), n <= K), its rate up to 2K + 1. A rest-to-rest move is C^3
+    (:data:`REST_TO_REST_SMOOTHNESS`; a sine's ramp is the same blend): for K >= 2 the field's value and rate jump where the move starts and ends,
+    which the controller never differentiates (its rows come from the jets) but the audit's interval interpolation
+    of the field and the centred difference of its rate see as an impulse in one interval. Returns boolean masks
+    of the samples within 2 dT of a corner (the centred difference reaches one sample on either side) and of the
+    intervals touching them. No corner for the march (it differentiates the field's values in time as the audit
+    does) or for K = 1."""
+    none = np.zeros(t.size, dtype=bool)
+    if src.method != "series" or 2 * int(src.K) <= REST_TO_REST_SMOOTHNESS:
+        return none, none[:-1]
+    times = []
+    for tr in [getattr(src, "trajectory", None)] + [getattr(j, "trajectory", None) for j in getattr(src, "joints", ())]:
+        if tr is not None and hasattr(tr, "distance") and hasattr(tr, "duration"):  # a rest-to-rest blend
+            times += [float(tr.start), float(tr.start) + float(tr.duration)]
+        elif tr is not None and hasattr(tr, "ramp"):  # a sine switched on by the same blend (or a step)
+            times += [float(tr.start), float(tr.start) + float(tr.ramp)]
+    near = none.copy()
+    for tc in times:
+        near |= np.abs(t - tc) <= 2.0 * h + 1e-12
+    return near, near[:-1] | near[1:]
+
+
 def compute_graph_flows(model: Any, plant: Any, controller: Any, data: GraphData,
                         ctx: dict[str, Any] | None = None) -> GraphFlows:
     """The flows, budgets and port views of a graph run or of one block of it (module docstring).
@@ -735,6 +765,7 @@ def compute_graph_flows(model: Any, plant: Any, controller: Any, data: GraphData
     own: dict[str, dict[str, Any]] = {}  # per link / body: its budget pieces
     traj = getattr(src, "trajectory", None)
     move_end = (float(getattr(traj, "start", 0.0)) + float(traj.duration)) if getattr(traj, "duration", None) else None
+    corner_s, corner_i = _corners(src, data.t[sl], h)
     info: dict[str, Any] = {"n_modes_plant": nm, "n_modes_mesh": int(asm.M.shape[0]), "propagation": src.method,
                             "series_order": src.K, "jet_cutoff": src.cutoff, "move_end": move_end}
 
@@ -912,8 +943,10 @@ def compute_graph_flows(model: Any, plant: Any, controller: Any, data: GraphData
             ports[key] = _port_peaks(V, views[key].Vr, F, views[key].Fr)
             cut_actual[key] = a
         cid = f"{up_key}->{dn_key}"
-        ports[cid] = {"max_dFr": np.abs(views[up_key].Fr - views[dn_key].Fr).max(axis=0),
-                      "max_dVr": np.abs(views[up_key].Vr - views[dn_key].Vr).max(axis=0)}
+        dFr = np.abs(views[up_key].Fr - views[dn_key].Fr)
+        ports[cid] = {"max_dFr": dFr.max(axis=0), "max_dVr": np.abs(views[up_key].Vr - views[dn_key].Vr).max(axis=0),
+                      # away from the trajectory's corners (where a series field of order K >= 2 jumps: _corners)
+                      "max_dFr_smooth": dFr[~corner_s].max(axis=0) if (~corner_s).any() else np.zeros(2)}
         cuts.append({"id": cid, "up": up_key, "down": dn_key, "up_type": up.type, "down_type": dn.type})
 
     # ---- outer ports: base actuator, end effector, free tips
@@ -1000,5 +1033,6 @@ def compute_graph_flows(model: Any, plant: Any, controller: Any, data: GraphData
                        "tau_r": L[f"{nd.name}.tau_r"][sl], "m_physics": ji["m_physics"],
                        "qd_r_jet": qr_rate[sl, nd.j],
                        "d": L[f"damping.{nd.name}"][sl] if nd.name in paths else None})
+    W["trajectory.corner"] = corner_i.astype(float)
     return GraphFlows(t=data.t[sl], dt=h, nu=nu, W=W, p=p, ports=ports, cuts=cuts, subsystems=subsystems,
                       joints=joints, outer=outer, info=info)
