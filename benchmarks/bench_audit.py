@@ -1,7 +1,8 @@
 """Cost and verdicts of the power-flow audit on every bundled robot (issue 16).
 
 For each robot, in its own subprocess (so that the peak resident memory is the audit's): a warm-up run,
-then ``simulate`` and ``audit`` of the same duration side by side (CPU time, ``time.process_time``), the
+then ``simulate`` (the reference loop, what ``vdcgraph simulate`` runs, and ``engine="auto"``, the fastest engine
+for the robot: ratio and r_auto) and ``audit`` of the same duration side by side (CPU time, ``time.process_time``), the
 peak resident set size of the process (``ru_maxrss``: imports and the simulation's own logs included), the
 verdict and the named causes of its warns and fails.
 
@@ -36,15 +37,18 @@ def one(name: str, duration: float | None) -> dict:
     except ConfigError as exc:
         return {"robot": name, "T": T, "skipped": str(exc).splitlines()[0][:90]}
     t0 = time.process_time()
-    vdcgraph.simulate(model, duration=T)
+    vdcgraph.simulate(model, duration=T)  # the reference loop: what `vdcgraph simulate` runs
     t_sim = time.process_time() - t0
+    t0 = time.process_time()
+    vdcgraph.simulate(model, duration=T, engine="auto")  # the fastest engine for this robot
+    t_fast = time.process_time() - t0
     t0 = time.process_time()
     r = audit(model, T, mesh_study=False)
     t_audit = time.process_time() - t0
     rss = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024.0  # [MiB] (Linux: KiB)
     causes = sorted({f"{c.id}: {c.cause or 'unexplained'}" for c in r.checks if c.verdict != "pass"})
     phases = {k: v for k, v in r.meta.get("phases", {}).items()}
-    return {"robot": name, "T": T, "sim": t_sim, "audit": t_audit, "rss": rss, "verdict": r.verdict,
+    return {"robot": name, "T": T, "sim": t_sim, "fast": t_fast, "audit": t_audit, "rss": rss, "verdict": r.verdict,
             "causes": causes, "phases": phases}
 
 
@@ -58,7 +62,8 @@ def main() -> None:
         duration = float(args.pop(0))
     names = args or sorted(p.stem for p in (ROOT / "robots").glob("*.yaml"))
     env = {**os.environ, "PYTHONPATH": str(ROOT), "OMP_NUM_THREADS": "1", "OPENBLAS_NUM_THREADS": "1"}
-    print(f"{'robot':22s} {'T [s]':>6s} {'sim [s]':>8s} {'audit [s]':>9s} {'ratio':>6s} {'peak MiB':>8s}  verdict  causes")
+    print(f"{'robot':22s} {'T [s]':>6s} {'sim [s]':>8s} {'auto [s]':>8s} {'audit [s]':>9s} {'ratio':>6s} "
+          f"{'r_auto':>6s} {'peak MiB':>8s}  verdict  causes")
     for name in names:
         out = subprocess.run([sys.executable, __file__, "one", name, "-" if duration is None else str(duration)],
                              capture_output=True, text=True, env=env, cwd=ROOT)
@@ -69,7 +74,8 @@ def main() -> None:
         if "skipped" in d:
             print(f"{name:22s} {d['T']:6.0f}  not audited: {d['skipped']}")
             continue
-        print(f"{name:22s} {d['T']:6.0f} {d['sim']:8.2f} {d['audit']:9.2f} {d['audit'] / d['sim']:6.2f} "
+        print(f"{name:22s} {d['T']:6.0f} {d['sim']:8.2f} {d['fast']:8.2f} {d['audit']:9.2f} {d['audit'] / d['sim']:6.2f} "
+              f"{d['audit'] / d['fast']:6.2f} "
               f"{d['rss']:8.0f}  {d['verdict']:7s}  {'; '.join(d['causes']) or '-'}")
         if "--phases" in sys.argv:
             for ph, v in d["phases"].items():

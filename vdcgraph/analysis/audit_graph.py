@@ -775,8 +775,16 @@ def compute_graph_flows(model: Any, plant: Any, controller: Any, data: GraphData
         nd = src.nodes[node_of[sub.name]]
         Ml, Kl = mesh.M, mesh.K  # the plant's own link matrices (one assembly, not a copy)
         nl = Ml.shape[0]
-        Tphi = mesh.T @ Phi
         xn = np.linspace(0.0, mesh.length, mesh.n_elements + 1)
+        if ("link", sub.name) not in ctx:  # the link's plant maps: constants of the run, made by its first block
+            Tphi = mesh.T @ Phi
+            Tphi_d = _deformation(Tphi.T, xn).T
+            # The plant's rigid modes carry no elastic force (omega = 0 is what it integrates); their computed
+            # shapes strain by round-off (1e-13), which the stiffness would turn into spurious forces.
+            Tphi_d[:, om == 0.0] = 0.0
+            A_l = Kl @ Tphi_d - (Ml @ Tphi) * om**2  # plant: P_l = A_l q + C_l u (port rows only, to round-off)
+            ctx[("link", sub.name)] = (Tphi, Tphi_d, A_l, Ml @ Tphi @ b, (Ml @ Tphi) * Dq)
+        Tphi, Tphi_d, A_l, C_l, Lg = ctx[("link", sub.name)]
         if march:  # the stored field on the plant's nodes, its rate by centred differences
             zr_all = data.fields[sub.name]
             zdr_all = field_rates[sub.name]
@@ -793,10 +801,6 @@ def compute_graph_flows(model: Any, plant: Any, controller: Any, data: GraphData
             zr_all, zdr_all = tips @ P0.T, tips @ P1.T
         zr, zdr = zr_all[sl], zdr_all[sl]
         zr_d = _deformation(zr, xn)  # what the stiffness sees
-        Tphi_d = _deformation(Tphi.T, xn).T
-        # The plant's rigid modes carry no elastic force (omega = 0 is what it integrates); their computed
-        # shapes strain by round-off (1e-13), which the stiffness would turn into spurious forces.
-        Tphi_d[:, om == 0.0] = 0.0
         # the field's acceleration at the samples: the centred difference of its exact rate (series), the
         # compact second difference of the stored field (march): both from the neighbouring samples alone
         acc = (zr_all[2:] - 2.0 * zr_all[1:-1] + zr_all[:-2]) / h**2 if march else cd(zdr_all)
@@ -804,16 +808,13 @@ def compute_graph_flows(model: Any, plant: Any, controller: Any, data: GraphData
         # Inside an interval: the cubic through (z_r, zd_r) at both ends, so that d/dt of every energy
         # of the field is exact and nu's budget closes up to what the field is not (a beam on this mesh).
         zr_p = Q.hermite(zr, zdr)
-        zdr_p = Q.deriv(zr_p)
-        zdr_p = np.concatenate([zdr_p, np.zeros_like(zdr_p[:, :1])], axis=1)
+        zdr_p = Q.deriv(zr_p)  # a quadratic in tau: three coefficients (no zero padding: every product skips it)
         zddr_p = Q.deriv(zdr_p)
-        zddr_p = np.concatenate([zddr_p, np.zeros_like(zddr_p[:, :1])], axis=1)
-        R_p = zddr_p @ Ml + Q.hermite(zr_d, _deformation(zdr, xn)) @ Kl
-        A_l = Kl @ Tphi_d - (Ml @ Tphi) * om**2  # plant: P_l = A_l q + C_l u (port rows only, to round-off)
-        C_l = Ml @ Tphi @ b
-        Lg = (Ml @ Tphi) * Dq
+        R_p = Q.hermite(zr_d, _deformation(zdr, xn)) @ Kl
+        R_p[:, :2] += zddr_p @ Ml
         zdl = qd @ Tphi.T
-        nu[sub.name] = _quad_form(zdr - zdl, Ml) + _quad_form(zr_d - q @ Tphi_d.T, Kl)
+        zl_d = q @ Tphi_d.T
+        nu[sub.name] = _quad_form(zdr - zdl, Ml) + _quad_form(zr_d - zl_d, Kl)
         base, tip, inner = [0, 1], [nl - 2, nl - 1], list(range(2, nl - 2))
         G = np.diag([1.0, float(mesh.orientation)])  # local (w, slope | f, m) <-> global
         views[f"{sub.name}.B"] = View(zdr[:, base] @ G, R[:, base] @ G, zdr_p[:, :, base] @ G, R_p[:, :, base] @ G)
@@ -823,7 +824,7 @@ def compute_graph_flows(model: Any, plant: Any, controller: Any, data: GraphData
         own_p = Q.ss_parts(zdr_p, R_p) - Q.sp_qd_parts(R_p, Tphi)
         W_int = own_p[:, inner].sum(axis=1)
         # Exact: d nu/dt = ed . (R - G_l),  G_l = Ml zdd + Kl z = A_l q + C_l u - Lg qd,  int zd . G_l = dE_l.
-        E_l = _quad_form(zdl, Ml) + _quad_form(q @ Tphi_d.T, Kl)
+        E_l = _quad_form(zdl, Ml) + _quad_form(zl_d, Kl)
         exact = own_p.sum(axis=1) - Q.sp(zdr_p, Lq=A_l, Lqd=-Lg, Lu=C_l) + np.diff(E_l)
         # The plant's own interior force (zero on an all-mode plant; the truncation otherwise).
         Ai, Ci = A_l[inner], C_l[inner]
