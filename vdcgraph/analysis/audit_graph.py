@@ -462,6 +462,8 @@ class _Quad:
         self.lo, self.hi = const.lo, const.hi
         self._const = const
         self._z_hi: Array | None = None
+        self._hi_moments: list[tuple[Array, Array]] | None = None  # (int tau^k q, int tau^k qd) of the fast modes
+        self._proj: dict[tuple[int, int, int], tuple[Array, Array]] = {}  # sp's products, by map (see sp)
 
     def _gauss_values(self, L: tuple[Any, Any, Any]) -> Array:
         """A plant factor's fast-mode part at every Gauss node of every interval, ``(n, G, d)``: one product
@@ -520,10 +522,16 @@ class _Quad:
         K = a.shape[1]
         out = np.zeros(a.shape[0])
         n1 = a.shape[0]
-        for L, S in ((Lq, self.Qs), (Lqd, self.Ds)):
+        for w, (L, S) in enumerate(((Lq, self.Qs), (Lqd, self.Ds))):
             if L is not None:  # int tau^k (L x) for k < K, one product for every k
-                Y = (S[:K].reshape(K * n1, -1) @ L.T).reshape(K, n1, -1)
-                out += np.einsum("nkd,knd->n", a, Y)
+                # both sides of a cut use the same port maps: their products are made once per block (kept with
+                # the map itself, so that its id is not reused while cached)
+                key = (id(L), w, K)
+                hit = self._proj.get(key)
+                if hit is None or hit[0] is not L:
+                    hit = (L, (S[:K].reshape(K * n1, -1) @ L.T).reshape(K, n1, -1))
+                    self._proj[key] = hit
+                out += np.einsum("nkd,knd->n", a, hit[1])
         if Lu is not None:
             k = np.arange(K)
             out += np.einsum("nkd,k,nd->n", a, self.h ** (k + 1) / (k + 1), self.u[:-1] @ Lu.T)
@@ -543,13 +551,20 @@ class _Quad:
     def _moments(self, L: tuple[Any, Any, Any], sel: Array) -> list[Array]:
         """int tau^k (L x restricted to the modes sel) over each interval, k = 0, 1, 2."""
         Lq, Lqd, _ = L
+        if sel is self.hi:  # the fast modes' moments, gathered once per block
+            if self._hi_moments is None:
+                self._hi_moments = [(Qk[:, sel], Dk[:, sel]) for Qk, Dk in ((self.Q0, self.D0), (self.Q1, self.D1),
+                                                                           (self.Q2, self.D2))]
+            pairs = self._hi_moments
+        else:
+            pairs = [(Qk[:, sel], Dk[:, sel]) for Qk, Dk in ((self.Q0, self.D0), (self.Q1, self.D1), (self.Q2, self.D2))]
         out = []
-        for Qk, Dk in ((self.Q0, self.D0), (self.Q1, self.D1), (self.Q2, self.D2)):
+        for Qk, Dk in pairs:
             v = 0.0
             if Lq is not None:
-                v = v + Qk[:, sel] @ Lq[:, sel].T
+                v = v + Qk @ Lq[:, sel].T
             if Lqd is not None:
-                v = v + Dk[:, sel] @ Lqd[:, sel].T
+                v = v + Dk @ Lqd[:, sel].T
             out.append(v)
         return out
 
