@@ -168,6 +168,8 @@ class AuditReport:
 
     def text(self) -> str:
         lines = [f"audit of {self.robot}: {self.verdict}"]
+        if self.meta.get("scope"):
+            lines += [f"  scope: {self.meta['scope']}", f"  not audited: {self.meta.get('not_audited', '')}"]
         for c in sorted(self.checks, key=lambda c: -_ORDER[c.verdict]):
             why = f"  [cause: {c.cause}]" if c.verdict != "pass" else ""
             lines.append(f"  {c.verdict:4s}  {c.id:28s} {c.value:10.3g}{why}  {c.reason}")
@@ -311,10 +313,13 @@ def audit(model: Any, duration: float | None = None, *, controller: Any = None, 
                           f"loads yet: audit a copy without 'disturbances' (got {', '.join(model.disturbances)})",
                           Location(str(model.source_path)), "disturbances")
     if getattr(model.plant, "model", "small_motion") == "large_motion" and result_flows is None:
-        raise ConfigError("the audit of a large-motion run (frames that turn, docs/theory.md section 6b) is not "
-                          "written yet: it compares the required fields with the linear plant's Hermite field; "
-                          "audit the small-motion model of the robot (plant: {model: small_motion})",
-                          Location(str(model.source_path)), "plant.model")
+        if controller is not None or plant is not None or model.controller.type != "vdc":
+            raise ConfigError("the audit of a large-motion run (frames that turn, docs/theory.md section 6b) is a "
+                              "cut-flow audit of the bundled large-motion VDC law only (no prebuilt controller or "
+                              "plant)", Location(str(model.source_path)), "plant.model")
+        from vdcgraph.analysis.audit_large import audit_large_motion
+
+        return audit_large_motion(model, duration)  # labelled: meta["scope"] (budgets not audited)
     result, flows = result_flows if result_flows is not None else record(model, duration, controller=controller,
                                                                         plant=plant, progress=progress)
     checks, series, numbers = evaluate_graph(flows)

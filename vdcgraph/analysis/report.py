@@ -191,6 +191,8 @@ def write_report(report: Any, out: Path, series: bool = False) -> Path:
             + (f", K = {meta['series_order']}" if "series_order" in meta else f", N = {meta.get('sections')}")
             + f"; plant zeta {meta.get('plant_zeta')}, modes {meta.get('plant_modes')}; "
               f"{meta.get('duration', 0):.4g} s at dT = {meta.get('dt')} s")
+    if meta.get("scope"):  # a partial audit (large motion) says what it is and what it leaves out
+        head += f". Scope: {meta['scope']}. Not audited: {meta.get('not_audited', '')}"
     causes = data.get("causes", {})
     md = [f"# Power-flow audit: {report.robot}: **{report.verdict}**", "", head, "",
           "Checks, worst first. value: the number the tolerances apply to (see below); scale: the gross flow "
