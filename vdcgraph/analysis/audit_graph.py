@@ -386,19 +386,19 @@ class _QuadConst:
         xg, wg = np.polynomial.legendre.leggauss(gauss)
         self.gw = 0.5 * h * wg
         self.gc = np.zeros((gauss, nm, 2, 3))
-        for i in range(nm):
-            w, z = float(omega[i]), float(zeta[i])
-            A = np.zeros((3 + nI, 3 + nI))
-            A[0, 1] = 1.0
-            A[1, 0], A[1, 1], A[1, 2] = -w * w, -2.0 * z * w, 1.0
-            A[3, 0] = 1.0
-            for j in range(1, nI):
-                A[3 + j, 2 + j] = 1.0
-            self.c[:, i] = scipy.linalg.expm(A * h)[3:, :3]
-            self.mid[i] = scipy.linalg.expm(A * (0.5 * h))[:2, :3]
-            A3 = A[:3, :3]
-            for g, xi in enumerate(xg):
-                self.gc[g, i] = scipy.linalg.expm(A3 * (0.5 * h * (xi + 1.0)))[:2]
+        # every mode's augmented generator at once (scipy's expm takes a stack of matrices)
+        A = np.zeros((nm, 3 + nI, 3 + nI))
+        A[:, 0, 1] = 1.0
+        A[:, 1, 0], A[:, 1, 1], A[:, 1, 2] = -omega * omega, -2.0 * zeta * omega, 1.0
+        A[:, 3, 0] = 1.0
+        for j in range(1, nI):
+            A[:, 3 + j, 2 + j] = 1.0
+        self.c[:] = scipy.linalg.expm(A * h)[:, 3:, :3].transpose(1, 0, 2)
+        self.mid[:] = scipy.linalg.expm(A * (0.5 * h))[:, :2, :3]
+        A3 = A[:, :3, :3]
+        for g, xi in enumerate(xg):
+            self.gc[g] = scipy.linalg.expm(A3 * (0.5 * h * (xi + 1.0)))[:, :2]
+        self.gauss_maps: dict[tuple[bytes, ...], Array] = {}  # _Quad._gauss_values' folded maps, by factor
         # modes Simpson resolves (omega h <= low) and the fast ones (integrated exactly against them)
         self.lo = omega * h <= low
         self.hi = ~self.lo
@@ -473,11 +473,18 @@ class _Quad:
         C = self._const.gc_hi  # (G, nhi, 2, 3): (q, qd) at the node from (q0, qd0, beta)
         G, nhi = C.shape[0], C.shape[1]
         d = next(a.shape[0] for a in L[:2] if a is not None)
-        M = np.zeros((3, nhi, G, d))
-        for r, A in enumerate(L[:2]):
-            if A is not None:
-                M += np.einsum("di,gij->jigd", A[:, self.hi], C[:, :, r, :])
-        return (self._z_hi @ M.reshape(3 * nhi, G * d)).reshape(-1, G, d)
+        # the folded map depends on the factor only: made once per run for each (the blocks rebuild their
+        # port maps with the same values)
+        key = tuple(b"-" if A is None else A.tobytes() for A in L[:2])
+        M = self._const.gauss_maps.get(key)
+        if M is None:
+            M = np.zeros((3, nhi, G, d))
+            for r, A in enumerate(L[:2]):
+                if A is not None:
+                    M += np.einsum("di,gij->jigd", A[:, self.hi], C[:, :, r, :])
+            M = M.reshape(3 * nhi, G * d)
+            self._const.gauss_maps[key] = M
+        return (self._z_hi @ M).reshape(-1, G, d)
 
     # Smooth factors: samples (n_s, d), linear inside an interval, or polynomial coefficients in tau
     # (n_s - 1, degree + 1, d) as made by :meth:`lin` and :meth:`hermite`.
