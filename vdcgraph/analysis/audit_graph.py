@@ -399,6 +399,12 @@ class _QuadConst:
         for g, xi in enumerate(xg):
             self.gc[g] = scipy.linalg.expm(A3 * (0.5 * h * (xi + 1.0)))[:, :2]
         self.gauss_maps: dict[tuple[bytes, ...], Array] = {}  # _Quad._gauss_values' folded maps, by factor
+        # int tau^k q = sum_j C(k, j) h^(k-j) (-1)^j j! I^(j+1)   (Cauchy: I^(n) = int (h-tau)^(n-1)/(n-1)! q):
+        # the moments' coefficients on (q0, qd0, beta), per k and mode (used for the slow modes)
+        from math import comb, factorial
+
+        self.ck = np.array([sum(comb(k, j) * h ** (k - j) * (-1) ** j * factorial(j) * self.c[j] for j in range(k + 1))
+                            for k in range(nI)])
         # modes Simpson resolves (omega h <= low) and the fast ones (integrated exactly against them)
         self.lo = omega * h <= low
         self.hi = ~self.lo
@@ -415,7 +421,7 @@ class _Quad:
         h, omega, zeta, b = const.h, const.omega, const.zeta, const.b
         self.h = h
         nI = 4
-        c, mid = const.c, const.mid
+        mid = const.mid
         bu = u @ b.T  # modal input of every sample's held command
         q0, qd0, b0 = q[:-1], qd[:-1], bu[:-1]
         n1, nm = q0.shape
@@ -424,14 +430,11 @@ class _Quad:
         # use the mode's equation instead, omega^2 int tau^k q = beta h^(k+1)/(k+1) - int tau^k (q'' + 2 zeta omega q').
         fast = omega * h > 1.0
         slow = ~fast
-        if slow.any():
-            # int tau^k q = sum_j C(k, j) h^(k-j) (-1)^j j! I^(j+1)   (Cauchy: I^(n) = int (h-tau)^(n-1)/(n-1)! q)
-            from math import comb, factorial
-
-            cs, q0s, qd0s, b0s = c[:, slow], q0[:, slow], qd0[:, slow], b0[:, slow]
-            I = [q0s * cs[j][:, 0] + qd0s * cs[j][:, 1] + b0s * cs[j][:, 2] for j in range(nI)]
-            for k in range(nI):
-                Qs[k][:, slow] = sum(comb(k, j) * h ** (k - j) * (-1) ** j * factorial(j) * I[j] for j in range(k + 1))
+        if slow.any():  # every mode's columns at once (the fast modes' are overwritten below)
+            ck = const.ck
+            np.multiply(q0, ck[:, None, :, 0], out=Qs)
+            Qs += qd0 * ck[:, None, :, 1]
+            Qs += b0 * ck[:, None, :, 2]
         if fast.any():
             w2 = omega[fast] ** 2
             zw = 2.0 * zeta[fast] * omega[fast]
