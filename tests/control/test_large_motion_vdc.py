@@ -106,7 +106,8 @@ def test_what_is_not_supported_is_refused_located(robot_variant):
 def test_stability_and_audit_refuse_the_large_motion_plant_located(capsys):
     from vdcgraph.cli import main
 
-    for command in ("stability", "audit"):
+    # (the audit of a large-motion run is a cut-flow audit now: tests/analysis/test_audit_large.py)
+    for command in ("stability",):
         assert main([command, "rotary_large"]) == 2
         err = capsys.readouterr().err
         assert "rotary_large.yaml" in err and "small_motion" in err and "Traceback" not in err
