@@ -537,7 +537,9 @@ def cases() -> list[Case]:
              check=stderr_has("--out")))
     add(Case("out.audit_is_file", "out", ["audit", "{in}/r.yaml", "--quiet", "--out", "afile"],
              {"r.yaml": robot("system1_robust")}, setup=_a_file, check=stderr_has("--out")))
-    long_run = minimal(rest="simulation: {dt: 1e-3, duration: 200}")
+    # Quantized sensors keep the run on the step-by-step loop (a few seconds: the signal lands in the loop);
+    # the fast engine, 200 s in a fraction of a second, is interrupted in tests/simulation/test_lifted.py.
+    long_run = minimal(rest="simulation: {dt: 1e-3, duration: 200}\nsensors: {quantization: 1.0e-12}")
     add(Case("out.sigint", "out", [*sim[:2], "--out", "o"], {"r.yaml": long_run}, expect=(130,), out="o",
              signal_after=("o", signal.SIGINT), check=interrupted_run("o"), slow=True, timeout=60))
     add(Case("out.sigterm", "out", [*sim[:2], "--out", "o"], {"r.yaml": long_run}, expect=(143,), out="o",
