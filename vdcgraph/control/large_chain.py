@@ -96,18 +96,20 @@ def sin_cos_jets(q: NDArray[np.float64]) -> tuple[NDArray[np.float64], NDArray[n
 
     Parameters
     ----------
-    q : ndarray, shape (J,)
-        q and its time derivatives [rad, rad/s, ...].
+    q : ndarray, shape (J,) or (J, ...)
+        q and its time derivatives [rad, rad/s, ...] (along axis 0; further axes are independent signals).
     """
-    J = q.size
+    q = np.asarray(q, dtype=float)
+    J = q.shape[0]
     fac = [math.factorial(k) for k in range(J)]
-    qt = [float(q[k]) * k / fac[k] for k in range(J)]  # k q_k, q_k the Taylor coefficients
-    s = [math.sin(q[0])] + [0.0] * (J - 1)
-    c = [math.cos(q[0])] + [0.0] * (J - 1)
+    qt = [q[k] * (k / fac[k]) for k in range(J)]  # k q_k, q_k the Taylor coefficients
+    s = [np.sin(q[0])] + [0.0] * (J - 1)
+    c = [np.cos(q[0])] + [0.0] * (J - 1)
     for k in range(1, J):
         s[k] = sum(qt[j] * c[k - j] for j in range(1, k + 1)) / k
         c[k] = -sum(qt[j] * s[k - j] for j in range(1, k + 1)) / k
-    return np.array(s) * fac, np.array(c) * fac
+    scale = np.array(fac, dtype=float).reshape((J,) + (1,) * (q.ndim - 1))
+    return np.array(s) * scale, np.array(c) * scale
 
 
 def _shift(x: NDArray[np.float64], by: int) -> NDArray[np.float64]:
@@ -174,6 +176,7 @@ class ChainLargeVDC:
     n_meas: int
     input_names: tuple[str, ...]
     cut_log: bool = True
+    path: Any = None  # a TipPathKinematics (task.path): the joints' desired angles from the tip path
     blocks: Blocks = field(default_factory=Blocks)
 
     def __post_init__(self) -> None:
@@ -220,7 +223,15 @@ class ChainLargeVDC:
         return self.blocks.labels()
 
     def reference(self, t: NDArray[np.float64]) -> NDArray[np.float64]:
-        """Rows: the tip task's jets [m], then each joint's desired angle jets [rad] (J each)."""
+        """Rows: the tip task's jets [m], then each joint's desired angle jets [rad] (J each).
+
+        With a tip path (``task.path``) the desired angles come from its inverse kinematics
+        (:mod:`vdcgraph.control.tip_path`) and the first block is ``L theta_d + sum_j L_j q_d,j`` (what
+        :meth:`desired_angles` reads back)."""
+        if self.path is not None:
+            q = self.path.joint_jets(np.atleast_1d(t), self.J - 1)  # (n, J, len(t))
+            y = np.tensordot(self._beyond, q, axes=1)
+            return np.vstack([y] + list(q[1:])).T.copy()
         parts = [trajectory_jet(self.trajectory, t, self.J - 1)]
         parts += [trajectory_jet(j.trajectory, t, self.J - 1) for j in self.joints]
         return np.vstack(parts).T.copy()
@@ -490,7 +501,12 @@ def build_chain_controller(model: Any, dT: float) -> ChainLargeVDC:
     for q in ("x", "y", "phi"):
         at[f"base.{q}"] = at[f"{root.name}.{q}"]
     hub_pole, hub_order = _damper(cfg.base_damper, dT)
-    return ChainLargeVDC(dT=dT, K=K, cutoff=float(cfg.jet_cutoff), links=links, joints=joints,
+    path = model.task.path
+    if path is not None:
+        from vdcgraph.control.tip_path import TipPathKinematics
+
+        path = TipPathKinematics(np.array([ln.length for ln in links]), path)
+    return ChainLargeVDC(path=path, dT=dT, K=K, cutoff=float(cfg.jet_cutoff), links=links, joints=joints,
                          k_mB=float(root.params.k_mB or 0.0), hub_pole=hub_pole, hub_order=hub_order,
                          tip=next(s for s in model.subsystems if s.type_info.carries_task).params, trajectory=model.task.trajectory,
                          meas_at=at, n_meas=len(sensors), input_names=tuple(signals.input_names(model)))

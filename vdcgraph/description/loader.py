@@ -97,13 +97,17 @@ class RobotDescription:
         return None
 
     def locate(self, path: str) -> YNode | Location:
-        """The deepest node of the document on a dotted path (``subsystems.tip.k_fI``), or the file."""
+        """The deepest node of the document on a dotted path (``subsystems.tip.k_fI``; ``name[k]`` steps
+        into item k of a list, ``task.path.waypoints[1]``), or the file."""
         node: YNode | None = self.tree
         best: YNode | Location = Location(self.file, 1, 1)
-        for part in path.split("."):
-            if not isinstance(node, YMap) or part not in node.items:
+        for part in path.replace("[", ".[").split("."):
+            if isinstance(node, YMap) and part in node.items:
+                node = node.items[part]
+            elif isinstance(node, YSeq) and part[1:-1].isdigit() and int(part[1:-1]) < len(node.items):
+                node = node.items[int(part[1:-1])]
+            else:
                 break
-            node = node.items[part]
             best = node
         return best
 

@@ -27,6 +27,8 @@ from vdcgraph.description.schema import (
     MAX_MAGNITUDE,
     Context,
     Integer,
+    Kind,
+    Number,
     MappingOf,
     OneOf,
     Spec,
@@ -37,7 +39,7 @@ from vdcgraph.description.schema import (
     join_path,
     param,
 )
-from vdcgraph.description.yaml_source import YMap, YNode
+from vdcgraph.description.yaml_source import YMap, YNode, YSeq
 
 __all__ = [
     "SECTION_SPECS",
@@ -64,6 +66,7 @@ __all__ = [
     "SineSignal",
     "SineTrajectory",
     "TaskConfig",
+    "TipPath",
     "Trajectory",
     "VdcControllerConfig",
     "check_sections",
@@ -141,6 +144,100 @@ TRAJECTORY = Tagged(
 )
 
 
+class NumberList(Kind):
+    """A list of numbers (``[3.0, 1.5]``), or of lists of ``size`` numbers (``[[1.0, 0.2], [0.9, 0.5]]``)."""
+
+    def __init__(self, *, size: tuple[int, ...] | None = None, min_items: int = 1, max_items: int = 1000,
+                 **bounds: Any) -> None:
+        self.size, self.min_items, self.max_items = size, min_items, max_items
+        self.number = Number(**bounds)
+
+    def describe(self) -> str:
+        if self.size is None:
+            return f"a list of {self.number.describe().replace('a number', 'numbers')}"
+        return f"a list of points, each a list of {' or '.join(map(str, self.size))} numbers"
+
+    def convert(self, node: YNode, path: str, ctx: Context) -> Any:
+        if not isinstance(node, YSeq):
+            return ctx.error(node, path, f"must be {self.describe()} (got {node.kind_name})")
+        n = len(node.items)
+        if not self.min_items <= n <= self.max_items:
+            return ctx.error(node, path, f"must have {self.min_items} to {self.max_items} entries (got {n})")
+        n_errors = len(ctx.errors)
+        out: list[Any] = []
+        for k, item in enumerate(node.items):
+            p = join_path(path, k)
+            if self.size is None:
+                out.append(self.number.convert(item, p, ctx))
+                continue
+            if not isinstance(item, YSeq) or len(item.items) not in self.size:
+                got = f"a list of {len(item.items)}" if isinstance(item, YSeq) else item.kind_name
+                ctx.error(item, p, f"must be a list of {' or '.join(map(str, self.size))} numbers (got {got})")
+                continue
+            out.append(tuple(self.number.convert(x, join_path(p, j), ctx) for j, x in enumerate(item.items)))
+        if len(ctx.errors) > n_errors:
+            return INVALID
+        return tuple(out)
+
+
+def _check_tip_path(values: dict, node: YMap, path: str, ctx: Context) -> None:
+    pts, durs = values["waypoints"], values["durations"]
+    if len({len(p) for p in pts}) > 1:
+        ctx.error(node.items["waypoints"], join_path(path, "waypoints"),
+                  "must all have the same size: (x, y) or (x, y, angle) (got "
+                  f"{', '.join(str(len(p)) for p in pts)})")
+    if len(durs) != len(pts) - 1:
+        ctx.error(node.items["durations"], join_path(path, "durations"),
+                  f"must give one duration per segment: {len(pts) - 1} for {len(pts)} waypoints (got {len(durs)})")
+
+
+@dataclass(frozen=True, kw_only=True)
+class TipPath:
+    """A tip path in the plane for a chain on a pivot (``plant: {model: large_motion}``).
+
+    The arm starts straight along +x, at rest. From ``start`` it moves in joint space (a septic blend of
+    every joint, ``approach`` seconds) to the configuration that puts the tip on the first waypoint; then
+    the tip runs along straight segments from waypoint to waypoint, each a septic rest-to-rest move (C^3,
+    as ``rest_to_rest``) of its own duration. The joint angles follow from the rigid chain's inverse
+    kinematics with their exact time derivatives (``vdcgraph.control.tip_path``).
+
+    Parameters
+    ----------
+    waypoints : list of (x, y) or (x, y, angle)
+        Tip positions [m] (and the tip's angle to +x [rad], for a chain of three joints), at least two.
+    durations : list of float
+        Duration of each segment [s] > 0, one fewer than the waypoints.
+    approach : float
+        Duration of the joint-space move from the straight arm to the first waypoint [s] > 0. Default 1.
+    elbow : {"up", "down"}
+        Branch of the inverse kinematics: the sign of the angle between the first two links (up: > 0,
+        counter-clockwise). Default ``up``.
+    start : float
+        Start of the approach [s] >= 0. Default 0.
+    """
+
+    waypoints: tuple = param(NumberList(size=(2, 3), min_items=2), unit="m",
+                             doc="tip waypoints (x, y) or (x, y, angle)")
+    durations: tuple = param(NumberList(gt=0), unit="s", doc="duration of each segment")
+    approach: float = param("float", default=1.0, gt=0, unit="s", doc="joint-space move to the first waypoint")
+    elbow: str = param("str", default="up", choices=("up", "down"), doc="inverse-kinematics branch")
+    start: float = param("float", default=0.0, ge=0, unit="s", doc="start of the approach")
+
+    @property
+    def end(self) -> float:
+        """When the tip reaches the last waypoint [s]."""
+        return self.start + self.approach + float(sum(self.durations))
+
+
+def _check_task(values: dict, node: YMap, path: str, ctx: Context) -> None:
+    if values["path"] is None:
+        return
+    for key in ("trajectory", "joints"):
+        if key in node.items:
+            ctx.error(node.key_location(key), join_path(path, key),
+                      "cannot be given with task.path: the path sets every joint's desired angle (got both)")
+
+
 @dataclass(frozen=True, kw_only=True)
 class TaskConfig:
     """What the end effector must do: desired lateral tip position y_d(l, t); desired tip angle 0.
@@ -156,12 +253,16 @@ class TaskConfig:
         Desired joint angle q_d(t) of revolute joints by name, with the same trajectory types (distance,
         amplitude and position in [rad] here). Every name must be an unlocked revolute joint; a joint not
         named holds q_d = 0. Default: none.
+    path : TipPath or None
+        A tip path in the plane instead of ``trajectory`` and ``joints`` (large-motion chains). Default none.
     """
 
     end_effector: str | None = param("str", default=None, nullable=True, doc="end effector subsystem")
     trajectory: Trajectory = param(TRAJECTORY, default=Hold(), doc="desired tip trajectory")
     joints: dict = param(MappingOf(TRAJECTORY, what="joint name"), default={}, unit="rad",
                          doc="desired joint angles q_d(t) by joint name")
+    path: TipPath | None = param(Spec.from_dataclass(TipPath, check=_check_tip_path), default=None, nullable=True,
+                                 doc="tip path in the plane (instead of trajectory and joints)")
 
     def joint_trajectory(self, name: str) -> Trajectory:
         """The desired-angle trajectory of joint ``name`` [rad] (hold at 0 when not given)."""
@@ -655,7 +756,7 @@ class Disturbance:
 DISTURBANCES = MappingOf(Spec.from_dataclass(Disturbance), what="disturbance name", max_items=MAX_DISTURBANCES)
 
 SECTION_SPECS: dict[str, Any] = {
-    "task": Spec.from_dataclass(TaskConfig),
+    "task": Spec.from_dataclass(TaskConfig, check=_check_task),
     "controller": CONTROLLER,
     "plant": Spec.from_dataclass(PlantConfig),
     "sensors": Spec.from_dataclass(SensorConfig),
@@ -672,9 +773,13 @@ SECTION_CLASSES: dict[str, Any] = {
 
 
 def _node_at(node: YNode | None, key: str) -> YNode | None:
+    """The deepest node on a dotted path; ``name[k]`` steps into item k of a list."""
     where = node
-    for part in key.split("."):
-        where = where.items.get(part, where) if isinstance(where, YMap) else where
+    for part in key.replace("[", ".[").split("."):
+        if isinstance(where, YMap):
+            where = where.items.get(part, where)
+        elif isinstance(where, YSeq) and part[1:-1].isdigit() and int(part[1:-1]) < len(where.items):
+            where = where.items[int(part[1:-1])]
     return where
 
 
@@ -686,6 +791,12 @@ def _check_trajectories(task: Any, sim: SimulationConfig, node: YNode | None, ct
     """
     nyquist = 0.5 / sim.dt
     trajectories = [("trajectory", task.trajectory)] + [(f"joints.{k}", v) for k, v in task.joints.items()]
+    if task.path is not None:
+        for k, d in enumerate(task.path.durations):
+            if d < sim.dt:
+                ctx.error(_node_at(node, f"path.durations[{k}]"), f"task.path.durations[{k}]",
+                          f"must be at least one period dt = {fmt(sim.dt)} s: a shorter move is a step "
+                          f"(got {fmt(d)})")
     for key, traj in trajectories:
         if isinstance(traj, SineTrajectory) and not traj.frequency < nyquist:
             ctx.error(_node_at(node, f"{key}.frequency"), f"task.{key}.frequency",

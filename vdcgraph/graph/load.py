@@ -95,6 +95,11 @@ def _compile(text: str, display: str, *, source_path: str, data: bytes | None, b
         ctx.error(desc.locate(where), where, message)
     for limit in vdc_limits(model):
         ctx.error(desc.locate(limit.where), limit.where, limit.message)
+    if not ctx.errors:  # a tip path's reach and singularities, on a chain the law accepts
+        from vdcgraph.description.path_geometry import path_errors
+
+        for where, message in path_errors(model):
+            ctx.error(desc.locate(where), where, message)
     from vdcgraph.description.damping import damping_channel_errors
     from vdcgraph.graph.signals import input_names
 
