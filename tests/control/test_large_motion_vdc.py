@@ -215,6 +215,28 @@ def test_two_links_rigid_computed_torque_tracks_worse(two_link_run):
     assert e_ct[after].max() > 3.0 * e_vdc[after].max()  # measured 7.8e-4 m vs 1.8e-4 m
 
 
+def test_two_links_fast_move_versus_computed_torque(robot_variant):
+    """The same joint move in 1 s instead of 3 s (docs/large_motion.md, "Versus doing nothing"): VDC tracks
+    better during the move and in the half second after it, and its link rings less then; after that the
+    rigid law's residual deflection is the smaller one (and 5 s after, its tip error: 1.5e-10 vs 5e-8 m)."""
+    fast = {"duration: 3.0, start: 0.0}   #": "duration: 1.0, start: 0.0}   #",
+            "duration: 3.0, start: 0.0}     #": "duration: 1.0, start: 0.0}     #"}
+    model = robot_variant("two_link_large.yaml", fast).with_overrides(simulation={"duration": 2.5})
+    vdc = vdcgraph.simulate(model)
+    ct = vdcgraph.simulate(model, controller=RigidComputedTorqueTwoLink.of(model, w_c=5.0))
+    assert not vdc.summary["diverged"] and not ct.summary["diverged"]
+    t = vdc.t
+    during, just_after, later = t <= 1.0, (t >= 1.0) & (t <= 1.5), t >= 1.5
+
+    def peak(r, name, k):
+        return float(np.abs(r.series[name][k]).max())
+
+    assert peak(ct, "tip_error", during) > 3.0 * peak(vdc, "tip_error", during)  # measured 11.0 vs 2.61 mm
+    assert peak(ct, "tip_error", just_after) > 5.0 * peak(vdc, "tip_error", just_after)  # 4.95 vs 0.69 mm
+    assert peak(ct, "link1.yl", just_after) > 1.5 * peak(vdc, "link1.yl", just_after)  # 1.17e-4 vs 5.8e-5 m
+    assert peak(ct, "link1.yl", later) < peak(vdc, "link1.yl", later)  # 4.9e-6 vs 1.8e-5 m (to 2.5 s)
+
+
 def test_two_links_cut_flows_agree_from_both_sides(two_link_run):
     """The elbow cut's logged V_r, V, F_r on link 1's tip (frame A) and link 2's base (frame B): the wrenches
     are F_A = U F_B, the velocity errors U^T dV_A = dV_B (translation) and dV_B - dV_A = the joint's rate

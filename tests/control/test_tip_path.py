@@ -106,3 +106,84 @@ def test_two_links_follow_the_line():
     n = np.array([-(b - a)[1], (b - a)[0]]) / np.hypot(*(b - a))
     assert np.abs((xd[on] - a[0]) * n[0] + (yd[on] - a[1]) * n[1]).max() <= 1e-12
     assert np.hypot(r.series["tip.x"][-1] - 0.9, r.series["tip.y"][-1] - 0.7) <= 1e-5
+
+
+# ------------------------------------------------------------------ a chain of three links (not a bundled robot)
+_WRIST = """  wrist:
+    type: revolute_joint
+    k_q: 0.02            # [N m s/rad]  both joints: at 0.5 the small-motion model is unstable (1.0118, 6 Hz)
+    lambda_q: 5.0
+    damper: {type: filtered, order: 4, cutoff: 10.0}
+  link3:
+    type: flexible_link
+    rho: 0.95
+    EI: 500
+    length: 0.5
+    sections: 50
+    k_v: 0
+  tip:
+    type: end_effector"""
+
+
+def _three_links(task: str | None = None) -> str:
+    """Three 0.5 m System I links on a pivot, an elbow and a wrist; the tip (x, y, angle) on a line."""
+    text = (ROBOTS / "two_link_large_path.yaml").read_text()
+    for old, new in (("length: 0.75", "length: 0.5"), ("k_q: 0.5 ", "k_q: 0.02 "),
+                     ("  tip:\n    type: end_effector", _WRIST),
+                     ("  - [link2.T, tip.B]", "  - [link2.T, wrist.B]\n  - [wrist.T, link3.B]\n  - [link3.T, tip.B]"),
+                     ("waypoints: [[1.2, 0.3], [0.9, 0.7]]", "waypoints: [[1.3, 0.3, 0.3], [1.0, 0.7, 1.0]]"),
+                     ("approach: 1.0 ", "approach: 1.5 "), ("durations: [3.0]", "durations: [2.0]")):
+        assert old in text, old
+        text = text.replace(old, new)
+    if task is not None:
+        i, j = text.index("task:"), text.index("controller:")
+        text = text[:i] + task + "\n" + text[j:]
+    return text
+
+
+def test_three_links_follow_a_line_with_the_tip_angle():
+    """The chain law is general: three links, the tip along a 0.5 m line while turning by 0.7 rad."""
+    model = vdcgraph.load_robot_text(_three_links(), "three.yaml")
+    end = model.task.path.end
+    r = vdcgraph.simulate(model.with_overrides(simulation={"duration": end + 0.5}))
+    assert not r.summary["diverged"]
+    t, e, S = r.t, r.series["tip_error"], r.series
+    assert e[t <= end].max() <= 1.0e-3, e[t <= end].max()  # measured 1.77e-4 m
+    assert e[-1] <= 1.0e-4, e[-1]  # measured 4.2e-5 m 0.5 s after (the joints' k_q = 0.02: slow to settle)
+    angle = S["hub.phi"] + S["elbow.q"] + S["wrist.q"] + S["link1.ypl"] + S["link2.ypl"] + S["link3.ypl"]
+    assert abs(angle[-1] - 1.0) <= 1.0e-4 and abs(S["tip.angle"][-1] - angle[-1]) <= 1e-9  # measured 3.8e-5 rad
+
+
+def test_three_links_small_motion_limit_equals_the_linear_controller():
+    """At 1e-3 of a joint move the three-link chain law's commands are today's linear controller's."""
+    task = """task:
+  end_effector: tip
+  trajectory: {type: rest_to_rest, distance: 3.0e-3, duration: 2.0, start: 0.0}
+  joints:
+    elbow: {type: rest_to_rest, distance: 1.0e-3, duration: 2.0, start: 0.0}
+    wrist: {type: rest_to_rest, distance: 1.0e-3, duration: 2.0, start: 0.0}
+"""
+    from vdcgraph.control import build_controller
+
+    model = vdcgraph.load_robot_text(_three_links(task), "three.yaml").with_overrides(simulation={"duration": 2.5})
+    big = vdcgraph.simulate(model)
+    lin = build_controller(model.with_overrides(plant={"model": "small_motion"}))
+    S = big.series
+    cols, y, slope = [], 0.0 * S["hub.phi"], S["hub.phi"]  # each link's ends to first order, base to tip
+    for i, q in enumerate((None, S["elbow.q"], S["wrist.q"]), start=1):
+        slope = slope if q is None else slope + q
+        tip_y, tip_slope = y + 0.5 * slope + S[f"link{i}.yl"], slope + S[f"link{i}.ypl"]
+        cols += [y, slope, tip_y, tip_slope]
+        y, slope = tip_y, tip_slope
+    Y = np.column_stack(cols + [S["elbow.q"], S["wrist.q"]])
+    ref = lin.reference(big.t)
+    s = lin.initial_state(Y[0])
+    u = np.zeros(3)
+    cmd = np.zeros((big.t.size, 3))
+    for k in range(big.t.size):
+        lin.step(s, Y[k], ref[k], u)
+        cmd[k] = u
+    for i, name in enumerate(("m_B", "elbow.tau", "wrist.tau")):
+        peak = np.abs(big[name]).max()
+        assert peak > 1e-5, name  # real commands
+        assert np.abs(big[name] - cmd[:, i]).max() <= 1e-6 * peak, name  # measured 3.6e-7, 3.1e-7, 6.9e-7
