@@ -102,9 +102,12 @@ def sin_cos_jets(q: NDArray[np.float64]) -> tuple[NDArray[np.float64], NDArray[n
     q = np.asarray(q, dtype=float)
     J = q.shape[0]
     fac = [math.factorial(k) for k in range(J)]
-    qt = [q[k] * (k / fac[k]) for k in range(J)]  # k q_k, q_k the Taylor coefficients
-    s = [np.sin(q[0])] + [0.0] * (J - 1)
-    c = [np.cos(q[0])] + [0.0] * (J - 1)
+    one = q.ndim == 1  # one signal (the 1 kHz loop): Python floats, several times faster than numpy scalars
+    sin, cos = (math.sin, math.cos) if one else (np.sin, np.cos)
+    qv = q.tolist() if one else q
+    qt = [qv[k] * (k / fac[k]) for k in range(J)]  # k q_k, q_k the Taylor coefficients
+    s = [sin(qv[0])] + [0.0] * (J - 1)
+    c = [cos(qv[0])] + [0.0] * (J - 1)
     for k in range(1, J):
         s[k] = sum(qt[j] * c[k - j] for j in range(1, k + 1)) / k
         c[k] = -sum(qt[j] * s[k - j] for j in range(1, k + 1)) / k
