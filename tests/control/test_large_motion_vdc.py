@@ -2,7 +2,7 @@
 
 robots/rotary_large.yaml: System I on a pivot turned by pi/2 in 2 s; robots/two_link_large.yaml below. Issue 15's bars: tip error in the
 plane at most 1 mm during the move and 1e-5 m 5 s after it; robust at EI x0.8 / x1.25; the small-motion
-limit equals today's linear controller; a rigid computed-torque law leaves the link ringing.
+limit equals today's linear controller; a rigid computed-torque law tracks worse (docs/large_motion.md).
 """
 
 from __future__ import annotations
@@ -85,15 +85,17 @@ def test_small_motion_limit_equals_the_linear_controller(robot_variant):
     assert np.abs(S["m_B"] - own["m_B"]).max() <= 1e-5 * peak  # measured 6.5e-6: the plants' agreement
 
 
-def test_rigid_computed_torque_leaves_the_link_ringing(robot_variant):
-    """Versus doing nothing: the same move under rigid-body computed torque (same plant, same filter)."""
+def test_rigid_computed_torque_tracks_worse(robot_variant):
+    """Versus doing nothing: the same move under rigid-body computed torque (same plant, same filter). It
+    tracks 6x worse; it leaves the link ringing only a little more (1.4x: on the plant with the exact modal
+    hold, issue 14; the earlier midpoint plant showed 7x, most of it its own aliasing of the stiff modes)."""
     model = robot_variant("rotary_large.yaml").with_overrides(simulation={"duration": 3.0})
     vdc = vdcgraph.simulate(model)
     ct = vdcgraph.simulate(model, controller=RigidComputedTorque.of(model, w_c=5.0))
     after = vdc.t >= MOVE
     ring_vdc, ring_ct = (float(np.abs(r.series["yl"][after]).max()) for r in (vdc, ct))
-    assert ring_ct > 4.0 * ring_vdc, (ring_ct, ring_vdc)  # measured 1.04e-4 m vs 1.46e-5 m
-    assert ct.series["tip_error"][~after].max() > 5.0 * vdc.series["tip_error"][~after].max()  # 6.3 vs 0.52 mm
+    assert ring_ct > 1.2 * ring_vdc, (ring_ct, ring_vdc)  # measured 2.0e-5 m vs 1.41e-5 m
+    assert ct.series["tip_error"][~after].max() > 4.0 * vdc.series["tip_error"][~after].max()  # 3.08 vs 0.52 mm
 
 
 def test_what_is_not_supported_is_refused_located(robot_variant):
@@ -210,15 +212,16 @@ def test_two_links_rigid_computed_torque_tracks_worse(two_link_run):
     assert not ct.summary["diverged"]
     t = ct.t
     e_vdc, e_ct = two_link_run.series["tip_error"], ct.series["tip_error"]
-    assert e_ct[t <= MOVE2].max() > 4.0 * e_vdc[t <= MOVE2].max()  # measured 1.42 mm vs 0.27 mm
+    assert e_ct[t <= MOVE2].max() > 4.0 * e_vdc[t <= MOVE2].max()  # measured 1.39 mm vs 0.27 mm
     after = (t >= MOVE2) & (t <= MOVE2 + 0.5)
-    assert e_ct[after].max() > 3.0 * e_vdc[after].max()  # measured 7.8e-4 m vs 1.8e-4 m
+    assert e_ct[after].max() > 1.3 * e_vdc[after].max()  # measured 2.83e-4 m vs 1.81e-4 m
 
 
 def test_two_links_fast_move_versus_computed_torque(robot_variant):
     """The same joint move in 1 s instead of 3 s (docs/large_motion.md, "Versus doing nothing"): VDC tracks
     better during the move and in the half second after it, and its link rings less then; after that the
-    rigid law's residual deflection is the smaller one (and 5 s after, its tip error: 1.5e-10 vs 5e-8 m)."""
+    two laws leave about the same deflection (and 5 s after, computed torque's tip error is the smaller:
+    1.7e-8 vs 5.3e-8 m)."""
     fast = {"duration: 3.0, start: 0.0}   #": "duration: 1.0, start: 0.0}   #",
             "duration: 3.0, start: 0.0}     #": "duration: 1.0, start: 0.0}     #"}
     model = robot_variant("two_link_large.yaml", fast).with_overrides(simulation={"duration": 2.5})
@@ -231,10 +234,11 @@ def test_two_links_fast_move_versus_computed_torque(robot_variant):
     def peak(r, name, k):
         return float(np.abs(r.series[name][k]).max())
 
-    assert peak(ct, "tip_error", during) > 3.0 * peak(vdc, "tip_error", during)  # measured 11.0 vs 2.61 mm
-    assert peak(ct, "tip_error", just_after) > 5.0 * peak(vdc, "tip_error", just_after)  # 4.95 vs 0.69 mm
-    assert peak(ct, "link1.yl", just_after) > 1.5 * peak(vdc, "link1.yl", just_after)  # 1.17e-4 vs 5.8e-5 m
-    assert peak(ct, "link1.yl", later) < peak(vdc, "link1.yl", later)  # 4.9e-6 vs 1.8e-5 m (to 2.5 s)
+    assert peak(ct, "tip_error", during) > 3.0 * peak(vdc, "tip_error", during)  # measured 14.6 vs 2.61 mm
+    assert peak(ct, "tip_error", just_after) > 5.0 * peak(vdc, "tip_error", just_after)  # 4.76 vs 0.69 mm
+    assert peak(ct, "link1.yl", just_after) > 2.0 * peak(vdc, "link1.yl", just_after)  # 1.81e-4 vs 5.7e-5 m
+    ratio = peak(ct, "link1.yl", later) / peak(vdc, "link1.yl", later)
+    assert 0.5 < ratio < 1.5, ratio  # 1.63e-5 vs 1.82e-5 m (to 2.5 s): no advantage left either way
 
 
 def test_two_links_cut_flows_agree_from_both_sides(two_link_run):

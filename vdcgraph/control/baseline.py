@@ -4,8 +4,8 @@ The flexible link is treated as a rigid rod about the pin (inertia ``J = rho l^3
 
     m_B = J theta_d,tt + LP[ J (2 zeta_c w_c (theta_d,t - omega) + w_c^2 (theta_d - phi)) ],
 
-on the measured hub angle phi and rate omega (collocated, but blind to the deflection, so the move leaves
-the link ringing). LP is the robot's own ``controller.base_damper`` low-pass cascade (the VDC law filters
+on the measured hub angle phi and rate omega (collocated, but blind to the deflection: it tracks the tip
+worse during the move; docs/large_motion.md, "Versus doing nothing", for what it leaves after it). LP is the robot's own ``controller.base_damper`` low-pass cascade (the VDC law filters
 its hub velocity error the same way): unfiltered, a rate feedback at the massless pin excites the stiff
 modes at every sample and the loop diverges at any useful gain. ``theta_d = y_d / l`` is the tip task of a
 ``plant: {model: large_motion}`` robot read as the hub angle. Not a VDC law: no stability certificate, no
