@@ -59,11 +59,15 @@ def test_pivot_quarter_turn_matches_exudyn_with_zoh_torque():
     assert abs(result["pin.phi"][2000] - 1.5707874) < 5e-3 * np.pi / 2  # a quarter turn at t = T
 
 
-def test_pivot_quarter_turn_matches_exudyn_with_continuous_torque():
+@pytest.mark.parametrize("integrator", ["modal_hold", "midpoint"])
+def test_pivot_quarter_turn_matches_exudyn_with_continuous_torque(integrator):
     """The torque sampled at the middle of each hold (second order in dt): the hold delay vanishes and the
-    rigid motion and tip pose agree to a few 1e-6 of max|signal|."""
+    rigid motion and tip pose agree to a few 1e-6 of max|signal|, the tip deflection to 0.5 % with either
+    integrator (measured w(l) 4.7e-4 modal_hold, 2.6e-3 midpoint at the default 4 substeps)."""
     ref = _reference()
-    plant = build_plant(vdcgraph.load_robot(ROBOTS / "pivot_large_openloop.yaml"))
+    model = vdcgraph.load_robot(ROBOTS / "pivot_large_openloop.yaml")
+    plant = build_plant(model.with_overrides(plant={"integrator": integrator}))
+    assert plant.integrator == integrator
     assert isinstance(plant, LargeMotionPlant)
     t = ref["t"]
     y = _drive(plant, _pulse(t + 0.5 * plant.dt)[:, None])
@@ -176,8 +180,9 @@ def test_linearized_spectrum_equals_small_motion_plant(robot, tmp_path):
     assert np.abs(np.sort(om[om > 1e-6 * flex_lin[0]]) / flex_lin - 1.0).max() < 1e-8
 
 
+@pytest.mark.parametrize("integrator", ["modal_hold", "midpoint"])
 @pytest.mark.parametrize("robot", ["two_link", "spacecraft.yaml"])
-def test_compiled_kernels_equal_the_numpy_reference(robot, tmp_path, monkeypatch):
+def test_compiled_kernels_equal_the_numpy_reference(robot, integrator, tmp_path, monkeypatch):
     """The numba kernels (vdcgraph/plant/large_motion_kernel.py) and the numpy reference: the dynamics to
     round-off, the propagator to the eigensolvers' round-off, 200 steps to the iteration's tolerance."""
     import vdcgraph.plant.large_motion as lm
@@ -189,9 +194,10 @@ def test_compiled_kernels_equal_the_numpy_reference(robot, tmp_path, monkeypatch
     else:
         model = vdcgraph.load_robot(ROBOTS / robot).with_overrides(controller={"type": "open_loop"},
                                                                   plant={"model": "large_motion"})
+    model = model.with_overrides(plant={"integrator": integrator})
     fast = lm.build_large_motion_plant(model, compiled=True)
     ref = lm.build_large_motion_plant(model, compiled=False)
-    assert fast.compiled and not ref.compiled
+    assert fast.compiled and not ref.compiled and fast.integrator == ref.integrator == integrator
     monkeypatch.setattr(lm, "_NEWTON_TOL", 1e-13)
     n = fast.n_coordinates
     x = fast.initial_state()
@@ -240,10 +246,11 @@ simulation: {dt: 1e-3, duration: 1.5}
 """
 
 
-def test_rigid_limit_equals_closed_form_two_link_arm(tmp_path):
+@pytest.mark.parametrize("integrator", ["modal_hold", "midpoint"])
+def test_rigid_limit_equals_closed_form_two_link_arm(tmp_path, integrator):
     """EI x 1e6: shoulder and elbow follow the rigid two-link arm's equations of motion under the torques."""
     path = tmp_path / "rigid_two_link.yaml"
-    path.write_text(TWO_LINK)
+    path.write_text(TWO_LINK.replace("link_modes: 3}", f"link_modes: 3, integrator: {integrator}}}"))
     result = vdcgraph.simulate(vdcgraph.load_robot(path))
     m, L, tau1, tau2 = 0.95 * 0.75, 0.75, 0.3, -0.08
     I, h = m * L**2 / 3, m * L**2 / 2
@@ -269,9 +276,13 @@ def test_rigid_limit_equals_closed_form_two_link_arm(tmp_path):
 # ------------------------------------------------------------------------------------------ energy
 
 
-def test_energy_conserved_spinning_deflected_link():
-    """No load, no damping, a spin of 2 rad/s and a deflected first mode: energy constant to 1e-6 over 10 s."""
-    model = vdcgraph.load_robot(ROBOTS / "pivot_large_openloop.yaml").with_overrides(plant={"link_modes": 4})
+@pytest.mark.parametrize(("integrator", "modes"), [("modal_hold", 4), ("midpoint", 8)])
+def test_energy_conserved_spinning_deflected_link(integrator, modes):
+    """No load, no damping, a spin of 2 rad/s and a deflected first mode: energy constant to 1e-6 over 10 s.
+    Measured: modal_hold 1.9e-8 with 4 modes (4.4e-6 with 8: its fast modes lose the exchange, see
+    docs/large_motion.md, Energy); midpoint 3.7e-7 with the bundled 8."""
+    model = vdcgraph.load_robot(ROBOTS / "pivot_large_openloop.yaml").with_overrides(
+        plant={"link_modes": modes, "integrator": integrator})
     plant = build_plant(model)
     n = plant.n_coordinates
     x = plant.initial_state()
@@ -288,11 +299,15 @@ def test_energy_conserved_spinning_deflected_link():
     assert worst < 1e-6, worst
 
 
-def test_energy_and_momentum_conserved_free_floating_spacecraft():
+# Bars: midpoint as before the modal hold (measured 1.3e-9 energy; the momenta, quadratic invariants, to
+# the iteration's tolerance); modal_hold the issue's 1e-6 (measured 3.0e-7 energy, 1.6e-7 momenta).
+@pytest.mark.parametrize(("integrator", "bar"), [("modal_hold", 1e-6), ("midpoint", 1e-8)])
+def test_energy_and_momentum_conserved_free_floating_spacecraft(integrator, bar):
     """Free base, rigid hub, links pointing both ways: spin, drift and deflection keep the energy, the linear
     momentum and the angular momentum about the fixed origin (1 s)."""
     model = vdcgraph.load_robot(ROBOTS / "spacecraft.yaml").with_overrides(
-        controller={"type": "open_loop"}, plant={"model": "large_motion", "link_modes": 4, "zeta": 0.0})
+        controller={"type": "open_loop"},
+        plant={"model": "large_motion", "link_modes": 4, "zeta": 0.0, "integrator": integrator})
     plant = build_plant(model)
     n = plant.n_coordinates
     x = plant.initial_state()
@@ -310,12 +325,9 @@ def test_energy_and_momentum_conserved_free_floating_spacecraft():
     e0, p0 = plant.energy(x), momenta(x)
     for _ in range(1000):
         plant.step(x, np.zeros(len(plant.input_names)))
-    # Measured 3.0e-7 (1.3e-9 with the earlier pure implicit midpoint rule, 3.3e-8 iterated to 1e-12): the
-    # energy error of the exact modal step with the nonlinear terms held is larger; the bar is the issue's.
-    assert abs(plant.energy(x) / e0 - 1.0) < 1e-6
+    assert abs(plant.energy(x) / e0 - 1.0) < bar
     assert x[ix] > 0.1 and x[ip] > 0.3  # it did drift (0.2 m/s) and turn (0.5 rad/s) for 1 s
-    # Measured 1.6e-7 (exact with the pure implicit midpoint rule, which keeps quadratic invariants).
-    np.testing.assert_allclose(momenta(x), p0, rtol=0, atol=1e-6 * np.abs(p0).max())
+    np.testing.assert_allclose(momenta(x), p0, rtol=0, atol=bar * np.abs(p0).max())
 
 
 # -------------------------------------------------------------------------------- the description
@@ -333,6 +345,14 @@ def test_bad_plant_model_is_a_located_error(tmp_path):
         vdcgraph.load_robot(_write(tmp_path, text))
     msg = str(err.value)
     assert "robot.yaml:20:16:" in msg and "plant.model" in msg and "large_motoin" in msg and "large_motion" in msg
+
+
+def test_bad_integrator_is_a_located_error(tmp_path):
+    text = TWO_LINK.replace("link_modes: 3}", "link_modes: 3, integrator: midpiont}")
+    with pytest.raises(ConfigError) as err:
+        vdcgraph.load_robot(_write(tmp_path, text))
+    msg = str(err.value)
+    assert "robot.yaml:20:" in msg and "plant.integrator" in msg and "midpiont" in msg and "modal_hold" in msg
 
 
 def test_large_motion_with_vdc_controller_is_refused(tmp_path):

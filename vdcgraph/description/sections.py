@@ -54,6 +54,7 @@ __all__ = [
     "Hold",
     "Lowpass",
     "NoiseConfig",
+    "LARGE_MOTION_INTEGRATORS",
     "PLANT_MODELS",
     "OpenLoopControllerConfig",
     "PlantConfig",
@@ -510,6 +511,7 @@ CONTROLLER = Tagged(
 
 
 PLANT_MODELS = ("small_motion", "large_motion")
+LARGE_MOTION_INTEGRATORS = ("modal_hold", "midpoint")
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -538,7 +540,15 @@ class PlantConfig:
         Large motion only: clamped-free modes of each link's mesh kept as its elastic coordinates, >= 1,
         or ``"all"`` (2 * elements). Default 8.
     substeps : int
-        Large motion only: implicit-midpoint steps per control period, >= 1. Default 4.
+        Large motion only: integrator steps per control period, >= 1. Default 4.
+    integrator : {"modal_hold", "midpoint"}
+        Large motion only (docs/large_motion.md, Integration). ``modal_hold``: the linear part of each
+        step (the robot linearized at its current configuration) is the exact modal zero-order hold, the
+        nonlinear rest held at its midpoint value; exact in the small-motion limit whatever the stiffness,
+        the better choice for damped robots, but it does not conserve the energy of an undamped multi-link
+        arm. ``midpoint``: the implicit midpoint rule on the whole dynamics, symmetric and without
+        numerical dissipation (energy and momenta kept to the iteration's tolerance), for undamped energy
+        studies; it needs more substeps for the fast modes. Default ``"modal_hold"``.
     centrifugal_stiffening : bool
         Large motion only: the spin's axial force N(x) = rho omega^2 (l^2 - x^2)/2 stiffens each link.
         Default true.
@@ -553,11 +563,13 @@ class PlantConfig:
     EI_scale: float = param("float", default=1.0, gt=0, ge=1e-6, le=1e6, doc="plant EI / model EI")
     rho_scale: float = param("float", default=1.0, gt=0, ge=1e-6, le=1e6, doc="plant rho / model rho")
     model: str = param("str", default="small_motion", choices=PLANT_MODELS, doc="plant formulation")
-    # A link's mesh has 2 x elements modes; each implicit-midpoint substep is a nonlinear solve per period.
+    # A link's mesh has 2 x elements modes; each substep is a nonlinear solve per period.
     link_modes: int | str = param(OneOf(Text(("all",)), Integer(ge=1, le=2 * MAX_ELEMENTS)), default=8,
                                   doc="large motion: clamped-free modes per link")
     substeps: int = param("int", default=4, ge=1, le=MAX_SUBSTEPS,
-                          doc="large motion: implicit-midpoint steps per period")
+                          doc="large motion: integrator steps per period")
+    integrator: str = param("str", default="modal_hold", choices=LARGE_MOTION_INTEGRATORS,
+                            doc="large motion: modal_hold (exact linear hold) or midpoint (energy-conserving)")
     centrifugal_stiffening: bool = param("bool", default=True, doc="large motion: spin stiffens the links")
 
 

@@ -30,13 +30,21 @@ joint's angle; every frame angle is a *linear* function of them. The equations o
 d'Alembert's principle in each body's frame: M(q) q_tt = B(q) u - K q - D q_t - h(q, q_t), with h the
 centrifugal and Coriolis terms. Modal damping 2 zeta omega on every elastic coordinate.
 
-Integration: ``substeps`` equal steps per control period with the input held (zero-order hold). The linear
-part of the dynamics (mass matrix M0 frozen per period, K, the modal diagonal of the damping) is integrated
-exactly in its modes, the modal zero-order hold of :mod:`vdcgraph.plant.oscillator`; the rest (velocity
-terms, the change of M, inputs through B(q)) is held at its midpoint value, by fixed-point iteration to a
-relative tolerance of 1e-8. Exact for a linear plant whatever the stiffness, the implicit midpoint rule for
-the rigid coordinates (second order). The dynamics and the step run as numba kernels
-(:mod:`vdcgraph.plant.large_motion_kernel`) when numba imports; this module is their numpy reference.
+Integration: ``substeps`` equal steps per control period with the input held (zero-order hold), by one of
+two integrators (``plant.integrator``):
+
+- ``modal_hold`` (default): the linear part of the dynamics (mass matrix M0 frozen per period, K, the
+  modal diagonal of the damping) is integrated exactly in its modes, the modal zero-order hold of
+  :mod:`vdcgraph.plant.oscillator`; the rest (velocity terms, the change of M, inputs through B(q)) is held
+  at its midpoint value, by fixed-point iteration to a relative tolerance of 1e-8. Exact for a linear plant
+  whatever the stiffness, the implicit midpoint rule for the rigid coordinates (second order); it does not
+  keep the energy of an undamped multi-link arm (docs/large_motion.md, Energy).
+- ``midpoint``: the implicit midpoint rule on the whole dynamics, M(q_m) (v1 - v0) = h F(q_m, v_m), by
+  simplified Newton to the same tolerance: symmetric, second order, no numerical dissipation (energy and
+  momenta kept to the iteration's tolerance), but the fast modes are integrated with the rule's phase error.
+
+The dynamics and the steps run as numba kernels (:mod:`vdcgraph.plant.large_motion_kernel`) when numba
+imports; this module is their numpy reference.
 """
 
 from __future__ import annotations
@@ -58,6 +66,8 @@ __all__ = ["LargeMotionPlant", "build_large_motion_plant"]
 _NEWTON_TOL = 1e-8
 _NEWTON_MAX = 50
 _RHO_FLOOR = 1e-3  # the contraction estimate is never trusted below this
+_NOT_CONVERGED = (f"large-motion plant: the step did not converge in {_NEWTON_MAX} iterations (the motion is too "
+                  "violent for the control period; raise plant.substeps)")
 
 
 @dataclass(frozen=True)
@@ -126,7 +136,9 @@ class LargeMotionPlant:
     dt : float
         Control (zero-order-hold) period [s].
     substeps : int
-        Implicit-midpoint steps per period.
+        Integrator steps per period.
+    integrator : {"modal_hold", "midpoint"}
+        The step rule (see :meth:`LargeMotionPlant.step` and the module notes).
     centrifugal_stiffening : bool
         Whether the spin's axial force stiffens the links.
     coordinate_names : tuple of str
@@ -151,6 +163,7 @@ class LargeMotionPlant:
     omega: NDArray[np.float64]
     zeta: NDArray[np.float64]
     assembly: Any
+    integrator: str = "modal_hold"
     _n: int = 0
     _n_ports: int = 0
     _root: tuple[int, int, int, int] = (0, -1, -1, -1)  # port, col x, col y, col phi
@@ -456,7 +469,80 @@ class LargeMotionPlant:
         return value
 
     def step(self, x: NDArray[np.float64], u: NDArray[np.float64]) -> None:
-        """Advance ``x`` in place by one control period with ``u`` held (``substeps`` equal steps).
+        """Advance ``x`` in place by one control period with ``u`` held (``substeps`` equal steps of
+        :attr:`integrator`: :meth:`step_modal_hold` or :meth:`step_midpoint`)."""
+        if u.size < len(self._inputs):  # no external loads given: they are zero
+            u = np.concatenate((u, np.zeros(len(self._inputs) - u.size)))
+        _STEPS[self.integrator](self, x, u)
+
+    def step_midpoint(self, x: NDArray[np.float64], u: NDArray[np.float64]) -> None:
+        """``integrator: midpoint``: advance ``x`` in place by one period with ``u`` (all inputs) held.
+
+        Each substep solves ``M(q_m) (v1 - v0) = h F(q_m, v_m, u)`` at the midpoint ``q_m = q0 + h/4 (v0 + v1)``,
+        ``v_m = (v0 + v1)/2`` (F = B u - K q - D v - h(q, v)) by a simplified Newton iteration with the matrix
+        ``M + h/2 D + h^2/4 K`` factored once per control period (M at its start): the neglected terms (the
+        change of M over the period and the derivatives of the velocity terms) are O(h) small, so the
+        iteration contracts fast. Its starting value is exact for the linear elastic part. It stops when the
+        correction still to come (the last one times the contraction factor last observed in the period, at
+        least 1e-3) is below ``1e-8 (1 + |v|)`` (2-norms). Symmetric and second order; with no damping and
+        no load it adds no numerical dissipation.
+        """
+        n = self._n
+        hs = self.dt / self.substeps
+        if self._kernel is not None:
+            from vdcgraph.plant import large_motion_kernel
+
+            out, ok = large_motion_kernel.midpoint(
+                np.ascontiguousarray(x, dtype=float), np.ascontiguousarray(u, dtype=float), self._K, self._D, hs,
+                self.substeps, _NEWTON_TOL, _NEWTON_MAX, _RHO_FLOOR, self._kernel)
+            if not ok:
+                raise FloatingPointError(_NOT_CONVERGED)
+            x[:] = out
+            return
+        K, D = self._K, self._D
+
+        def forces(q: NDArray[np.float64], v: NDArray[np.float64]) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+            M, h, Bm = self.dynamics(q, v)
+            return M, Bm @ u - K * q - D * v - h
+
+        q0 = x[:n].copy()
+        v0 = x[n:].copy()
+        M, F = forces(q0, v0)
+        W = M.copy()
+        W[np.diag_indices(n)] += 0.5 * hs * D + 0.25 * hs * hs * K
+        Winv = np.linalg.inv(W)
+        qf, vf = q0, v0  # where F was last evaluated
+        rho = 1.0  # contraction factor of the iteration as last observed in this period
+        for _ in range(self.substeps):
+            # Predictor: F carried linearly from where it was evaluated to (q0, v0), then the midpoint rule
+            # of the linear elastic part solved exactly (so the stiff modes start right).
+            F0 = F - K * (q0 - qf) - D * (v0 - vf)
+            v1 = v0 + Winv @ (hs * F0 - 0.5 * hs * hs * (K * v0))
+            prev = math.inf
+            for _it in range(_NEWTON_MAX):
+                vsum = v0 + v1
+                vf = 0.5 * vsum
+                qf = q0 + (0.25 * hs) * vsum
+                M, F = forces(qf, vf)
+                dv = Winv @ (M @ (v1 - v0) - hs * F)
+                v1 -= dv
+                d = math.sqrt(dv @ dv)
+                if prev < math.inf:
+                    rho = max(d / prev, _RHO_FLOOR)
+                # The iteration contracts linearly: rho * d estimates the correction still to come, with rho
+                # as last observed in this period (unknown, taken as 1, until two corrections were made).
+                if min(d, rho * d) <= _NEWTON_TOL * (1.0 + math.sqrt(v1 @ v1)):
+                    break
+                prev = d
+            else:
+                raise FloatingPointError(_NOT_CONVERGED)
+            q0 = q0 + 0.5 * hs * (v0 + v1)
+            v0 = v1
+        x[:n] = q0
+        x[n:] = v0
+
+    def step_modal_hold(self, x: NDArray[np.float64], u: NDArray[np.float64]) -> None:
+        """``integrator: modal_hold``: advance ``x`` in place by one period with ``u`` (all inputs) held.
 
         The linear part of the dynamics is integrated exactly, the rest by the midpoint rule. With M0 the
         mass matrix at the start of the period, the equations of motion are split as
@@ -475,8 +561,6 @@ class LargeMotionPlant:
         (omega = 0) it is the implicit midpoint rule, second order; it is symmetric in each step.
         """
         n = self._n
-        if u.size < len(self._inputs):  # no external loads given: they are zero
-            u = np.concatenate((u, np.zeros(len(self._inputs) - u.size)))
         hs = self.dt / self.substeps
         q0 = x[:n].copy()
         v0 = x[n:].copy()
@@ -498,9 +582,7 @@ class LargeMotionPlant:
                 Dr if damped else z, S if damped else z, damped, hs, self.substeps, _NEWTON_TOL, _NEWTON_MAX,
                 _RHO_FLOOR, self._kernel)
             if not ok:
-                raise FloatingPointError(f"large-motion plant: the step did not converge in {_NEWTON_MAX} "
-                                         "iterations (the motion is too violent for the control period; raise "
-                                         "plant.substeps)")
+                raise FloatingPointError(_NOT_CONVERGED)
             x[:] = out
             return
         rho = 1.0  # contraction factor of the iteration as last observed in this period
@@ -534,9 +616,7 @@ class LargeMotionPlant:
                     break
                 prev = d
             else:
-                raise FloatingPointError(f"large-motion plant: the step did not converge in {_NEWTON_MAX} "
-                                         "iterations (the motion is too violent for the control period; raise "
-                                         "plant.substeps)")
+                raise FloatingPointError(_NOT_CONVERGED)
             # The state with the last G (its correction is the one that met the tolerance).
             if Dr is None:
                 qv1[:] = free + P @ G
@@ -648,7 +728,7 @@ def build_large_motion_plant(model: Any, dt: float | None = None, compiled: bool
     ----------
     model : vdcgraph.graph.Model
         Compiled robot; ``model.plant`` gives ``elements``, ``link_modes``, ``zeta``, ``substeps``,
-        ``centrifugal_stiffening``, ``EI_scale``, ``rho_scale``.
+        ``integrator``, ``centrifugal_stiffening``, ``EI_scale``, ``rho_scale``.
     dt : float, optional
         Hold period [s]; default ``model.simulation.dt``.
     compiled : bool, optional
@@ -834,7 +914,7 @@ def build_large_motion_plant(model: Any, dt: float | None = None, compiled: bool
             sensors.append((kind, pt))
 
     plant = LargeMotionPlant(
-        dt=dt, substeps=int(cfg.substeps), centrifugal_stiffening=bool(cfg.centrifugal_stiffening),
+        dt=dt, substeps=int(cfg.substeps), integrator=str(cfg.integrator), centrifugal_stiffening=bool(cfg.centrifugal_stiffening),
         coordinate_names=tuple(names), sensor_names=tuple(s.name for s in sig_out),
         input_names=tuple(s.name for s in sig_in), omega=om, zeta=ze, assembly=asm,
         _n=n, _n_ports=len(a_rows), _root=root, _ops=tuple(ops), _links=tuple(links), _bodies=tuple(bodies),
@@ -854,3 +934,7 @@ def build_large_motion_plant(model: Any, dt: float | None = None, compiled: bool
 
         plant = dataclasses.replace(plant, _kernel=large_motion_kernel.pack(plant))
     return plant
+
+
+# The step rule of each ``plant.integrator`` (vdcgraph.description.sections.LARGE_MOTION_INTEGRATORS).
+_STEPS = {"modal_hold": LargeMotionPlant.step_modal_hold, "midpoint": LargeMotionPlant.step_midpoint}

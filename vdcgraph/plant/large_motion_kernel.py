@@ -19,7 +19,7 @@ import numba
 import numpy as np
 from numpy.typing import NDArray
 
-__all__ = ["Packed", "dynamics", "pack", "propagator"]
+__all__ = ["Packed", "dynamics", "midpoint", "pack", "propagator"]
 
 _JIT = {"cache": True, "nogil": True, "fastmath": False}
 
@@ -371,3 +371,51 @@ def iterate(x: NDArray[np.float64], u: NDArray[np.float64], M0: NDArray[np.float
             qv1[:] = free + P @ G
         qv0 = qv1.copy()
     return qv0, True
+
+
+@numba.njit(**_JIT)
+def midpoint(x: NDArray[np.float64], u: NDArray[np.float64], K: NDArray[np.float64], D: NDArray[np.float64],
+             hs: float, substeps: int, tol: float, maxit: int, rho_floor: float, packed: Packed
+             ) -> tuple[NDArray[np.float64], bool]:
+    """The substeps of ``LargeMotionPlant.step`` with ``integrator: midpoint`` (the implicit midpoint rule,
+    simplified Newton with ``M + hs/2 D + hs^2/4 K`` at the period's start): (new state, converged?)."""
+    n = K.shape[0]
+    q0 = x[:n].copy()
+    v0 = x[n:].copy()
+    M, h, Bm = dynamics(q0, v0, *packed)
+    F = Bm @ u - K * q0 - D * v0 - h
+    W = M.copy()
+    for i in range(n):
+        W[i, i] += 0.5 * hs * D[i] + 0.25 * hs * hs * K[i]
+    Winv = np.linalg.inv(W)
+    qf = q0.copy()
+    vf = v0.copy()
+    rho = 1.0
+    for _ in range(substeps):
+        F0 = F - K * (q0 - qf) - D * (v0 - vf)
+        v1 = v0 + Winv @ (hs * F0 - 0.5 * hs * hs * (K * v0))
+        prev = math.inf
+        ok = False
+        for _it in range(maxit):
+            vsum = v0 + v1
+            vf = 0.5 * vsum
+            qf = q0 + (0.25 * hs) * vsum
+            M, h, Bm = dynamics(qf, vf, *packed)
+            F = Bm @ u - K * qf - D * vf - h
+            dv = Winv @ (M @ (v1 - v0) - hs * F)
+            v1 = v1 - dv
+            d = math.sqrt(dv @ dv)
+            if prev < math.inf:
+                rho = max(d / prev, rho_floor)
+            if min(d, rho * d) <= tol * (1.0 + math.sqrt(v1 @ v1)):
+                ok = True
+                break
+            prev = d
+        if not ok:
+            return x.copy(), False
+        q0 = q0 + 0.5 * hs * (v0 + v1)
+        v0 = v1
+    out = np.empty(2 * n)
+    out[:n] = q0
+    out[n:] = v0
+    return out, True
