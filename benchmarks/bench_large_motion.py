@@ -3,14 +3,15 @@
     python benchmarks/bench_large_motion.py            # cost per control step, 60 s of a two-link arm
     python benchmarks/bench_large_motion.py --accuracy # errors against the Exudyn reference: modes and
                                                        # substeps, hold, centrifugal stiffening on/off
+    python benchmarks/bench_large_motion.py --energy   # undamped two-link energy drift, both integrators
 
 Cost: one link (robots/pivot_large_openloop.yaml) and two links (two 0.75 m System I links, shoulder pin and
 elbow, both driven by cosine torques: with no restoring force the arm swings and turns over, a large motion),
 20 elements and 8 modes per link; the time of one ``plant.step`` plus one ``plant.measure`` is the min /
 median wall time and the min CPU time over repeats of 300 moving steps (on a shared machine the CPU time is
-what an unloaded core takes), for the compiled kernels (numba) and the numpy reference, at 4 substeps (the
-default) and 1. Goal: 60 s of the two-link arm in under 20 s on one core. BLAS is held to one thread (the
-matrices are small; threads only add overhead).
+what an unloaded core takes), for the compiled kernels (numba) and the numpy reference, ``modal_hold`` at
+4 substeps (the default) and 1, ``midpoint`` at 4. Goal: 60 s of the two-link arm in under 20 s on one
+core. BLAS is held to one thread (the matrices are small; threads only add overhead).
 """
 
 from __future__ import annotations
@@ -89,18 +90,21 @@ def cost(tmp: Path) -> None:
     one = vdcgraph.load_robot(ROOT / "robots" / "pivot_large_openloop.yaml")
     two = two_link_model(tmp)
     print("cost per control step (step + measure), 20 elements and 8 modes per link:")
-    for substeps in (4, 1):
+    runs = (("modal_hold", 4), ("modal_hold", 1), ("midpoint", 4))
+    for integrator, substeps in runs:
         for compiled in (True, False):
             for label, model in (("one link", one), ("two links", two)):
-                lo, med, cpu = step_cost(model.with_overrides(plant={"substeps": substeps}), compiled=compiled)
+                over = {"substeps": substeps, "integrator": integrator}
+                lo, med, cpu = step_cost(model.with_overrides(plant=over), compiled=compiled)
                 kind = "numba" if compiled else "numpy"
-                print(f"  {substeps} substeps {kind} {label:10s} wall min {lo * 1e6:7.1f} us, median "
-                      f"{med * 1e6:7.1f} us;  CPU min {cpu * 1e6:7.1f} us")
-    for substeps in (4, 1):
+                print(f"  {integrator:10s} {substeps} substeps {kind} {label:10s} wall min {lo * 1e6:7.1f} us, "
+                      f"median {med * 1e6:7.1f} us;  CPU min {cpu * 1e6:7.1f} us")
+    for integrator, substeps in runs:
         t0, c0 = time.perf_counter(), time.process_time()
-        r = vdcgraph.simulate(two.with_overrides(plant={"substeps": substeps}))
+        r = vdcgraph.simulate(two.with_overrides(plant={"substeps": substeps, "integrator": integrator}))
         wall, cpu = time.perf_counter() - t0, time.process_time() - c0
-        print(f"60 s of the two-link arm at {substeps} substeps: {wall:.1f} s wall, {cpu:.1f} s CPU (goal < 20 s); "
+        print(f"60 s of the two-link arm, {integrator} at {substeps} substeps: {wall:.1f} s wall, {cpu:.1f} s CPU "
+              "(goal < 20 s); "
               f"tip travelled up to {r.summary['max_tip_travel']:.3f} m, shoulder range "
               f"{np.ptp(r['shoulder.phi']):.2f} rad, elbow range {np.ptp(r['elbow.q']):.2f} rad, peak elbow rate "
               f"{np.abs(r['elbow.qd']).max():.2f} rad/s")
@@ -140,9 +144,49 @@ def accuracy() -> None:
         print(f"  {s:10s} {np.abs(on[s] - off[s]).max() / np.abs(on[s]).max():.2e}")
 
 
+def release_drift(model, integrator: str, substeps: int, modes: int | str = 8, hold: float = 1.0,
+                  after: float = 3.0) -> tuple[float, float, float]:
+    """Undamped two-link arm driven by constant torques (0.3 N m at the shoulder, -0.08 N m at the elbow, as
+    in the rigid-limit test) for ``hold`` seconds, then released: the largest |E(t) / E(release) - 1| over
+    the first second and over ``after`` seconds, and the elbow rate at release [rad/s] (the undamped fast
+    modes ring in it)."""
+    from vdcgraph.plant.large_motion import build_large_motion_plant
+
+    plant = build_large_motion_plant(model.with_overrides(
+        plant={"zeta": 0.0, "integrator": integrator, "substeps": substeps, "link_modes": modes}))
+    n, dt = plant.n_coordinates, plant.dt
+    x = plant.initial_state()
+    u = np.zeros(len(plant.input_names))
+    u[0], u[1] = 0.3, -0.08
+    for _ in range(round(hold / dt)):
+        plant.step(x, u)
+    e0, rate = plant.energy(x), float(x[n + plant.index("elbow.q")])
+    u[:] = 0.0
+    one = worst = 0.0
+    for k in range(round(after / dt)):
+        plant.step(x, u)
+        worst = max(worst, abs(plant.energy(x) / e0 - 1.0))
+        if k == round(1.0 / dt) - 1:
+            one = worst
+    return one, worst, rate
+
+
+def energy(tmp: Path) -> None:
+    two = two_link_model(tmp)
+    print("two links on a pin, undamped, released after 1 s of torques: max |E / E_release - 1|")
+    for integrator, substeps, modes in (("modal_hold", 4, 8), ("modal_hold", 1, 8), ("modal_hold", 16, 8),
+                                        ("modal_hold", 4, 1), ("midpoint", 4, 8), ("midpoint", 1, 8),
+                                        ("midpoint", 16, 8)):
+        c0 = time.process_time()
+        one, worst, rate = release_drift(two, integrator, substeps, modes)
+        print(f"  {integrator:10s} {substeps:2d} substeps {modes} modes: {one:.2e} in 1 s, {worst:.2e} in 3 s "
+              f"(elbow rate at release {rate:.2f} rad/s; {time.process_time() - c0:.1f} s CPU)")
+
+
 def main() -> None:
     p = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     p.add_argument("--accuracy", action="store_true", help="reference errors and the centrifugal effect")
+    p.add_argument("--energy", action="store_true", help="undamped two-link energy drift of both integrators")
     args = p.parse_args()
     if args.accuracy:
         accuracy()
@@ -150,6 +194,9 @@ def main() -> None:
     import tempfile
 
     with tempfile.TemporaryDirectory() as tmp:
+        if args.energy:
+            energy(Path(tmp))
+            return
         cost(Path(tmp))
 
 

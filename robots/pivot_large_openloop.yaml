@@ -40,7 +40,7 @@ plant:
   model: large_motion
   elements: 20           # Hermite elements per link
   link_modes: 8          # clamped-free modes kept per link
-  substeps: 4            # implicit-midpoint steps per 1 ms
+  substeps: 4            # integrator steps per 1 ms (integrator: modal_hold, the default; docs/large_motion.md)
   centrifugal_stiffening: true
   zeta: 0.0              # undamped, as the reference
 
