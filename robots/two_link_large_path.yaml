@@ -65,7 +65,7 @@ plant:
   model: large_motion
   elements: 20           # Hermite elements per link
   link_modes: 8          # clamped-free modes kept per link
-  substeps: 4            # implicit-midpoint steps per 1 ms
+  substeps: 4            # integrator substeps per 1 ms (modal_hold, the default)
   centrifugal_stiffening: true
   zeta: 0.002
 

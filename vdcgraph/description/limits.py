@@ -65,7 +65,7 @@ MAX_DISTURBANCES = 100
 it; 100 is one at every port of a 50-link chain."""
 
 MAX_SUBSTEPS = 100
-"""Implicit-midpoint substeps per control period of the large-motion plant: each is a nonlinear solve, so a
+"""Substeps per control period of the large-motion plant (either integrator): each is a nonlinear solve, so a
 period costs O(substeps); 4 is the default."""
 
 MAX_CLOSED_LOOP_STATES = 3_000
