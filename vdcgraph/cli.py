@@ -4,7 +4,7 @@ Each subcommand is one function registered with :func:`command`; it receives the
 returns the exit status. Adding one (``simulate``, ``modes``, ``stability``) means writing::
 
     def _simulate_args(p: argparse.ArgumentParser) -> None:
-        p.add_argument("robot", help=ROBOT_HELP)
+        p.add_argument("file", metavar="FILE", help=ROBOT_HELP)
 
     @command("simulate", help="run a closed-loop simulation", configure=_simulate_args)
     def _simulate(args: argparse.Namespace) -> int:
@@ -28,11 +28,116 @@ from typing import Any
 from vdcgraph import __version__
 from vdcgraph.errors import ConfigError
 
-__all__ = ["COMMANDS", "EXIT_ERROR", "EXIT_OK", "ROBOT_HELP", "Command", "build_parser", "command", "main"]
+__all__ = ["COMMANDS", "EXIT_DIVERGED", "EXIT_ERROR", "EXIT_FAILED", "EXIT_HELP", "EXIT_OK", "ROBOT_HELP", "Command",
+           "build_parser", "command", "main"]
 
 EXIT_OK = 0
+EXIT_FAILED = 1
 EXIT_ERROR = 2
-ROBOT_HELP = "a robot YAML file, or the name of a bundled robot (paper_system1, paper_system2)"
+EXIT_DIVERGED = 3
+ROBOT_HELP = "a robot YAML file, or the name of a bundled robot (list them with 'vdcgraph robots')"
+EXIT_HELP = """\
+exit status (every command):
+  0    success
+  1    a negative verdict: stability unstable or marginal, an audit check fails, a sweep point failed
+  2    bad input: a robot file, a saved run, a flag, an --out folder (one located line on stderr, no
+       traceback, found before a run starts)
+  3    simulate diverged (the files keep what was computed)
+  130  interrupted by Ctrl-C (SIGINT): simulate and audit keep what was computed, sweep the finished points
+  143  stopped by SIGTERM (kept as for 130)
+"""
+
+
+# --------------------------------------------------------------------------------- shared flags and checks
+
+
+def _robot_arg(p: argparse.ArgumentParser) -> None:
+    """The positional robot of every robot command: ``FILE`` (a path or a bundled robot's name)."""
+    p.add_argument("file", metavar="FILE", help=ROBOT_HELP)
+
+
+def _output_args(p: argparse.ArgumentParser, json_help: str) -> None:
+    """``--json`` and ``-q/--quiet``, the same on every command.
+
+    ``--json`` prints the command's result as one JSON document on stdout (also with ``--quiet``);
+    ``--quiet`` prints nothing else: no text, no progress; errors still go to stderr.
+    """
+    p.add_argument("--json", action="store_true", help=json_help)
+    p.add_argument("-q", "--quiet", action="store_true",
+                   help="print nothing but errors (and the JSON with --json); no progress")
+
+
+def _force_arg(p: argparse.ArgumentParser) -> None:
+    p.add_argument("--force", action="store_true",
+                   help="overwrite the results of an earlier run in the output folder (refused without it)")
+
+
+class _Bounded:
+    """An argparse type: a number in [lo, hi] (``lo_open``: lo excluded), its bounds named in the error.
+
+    argparse puts the flag's name in front (``argument --count: ...``) and exits 2; the bounds are kept
+    on the instance so that the tests can try a value beyond each.
+    """
+
+    def __init__(self, kind: type, lo: float, hi: float, *, lo_open: bool = False, what: str = "") -> None:
+        self.kind, self.lo, self.hi, self.lo_open, self.what = kind, lo, hi, lo_open, what
+        self.__name__ = "integer" if kind is int else "number"  # argparse's "invalid <name> value"
+
+    def describe(self) -> str:
+        left = "(" if self.lo_open else "["
+        return f"{'a whole number' if self.kind is int else 'a number'} in {left}{_num(self.lo)}, {_num(self.hi)}]"
+
+    def __call__(self, text: str) -> float:
+        import math
+
+        try:
+            v = self.kind(text)
+        except (TypeError, ValueError):
+            raise argparse.ArgumentTypeError(f"expected {self.describe()}{self.what} (got {text!r})") from None
+        ok = math.isfinite(v) and (v > self.lo if self.lo_open else v >= self.lo) and v <= self.hi
+        if not ok:
+            raise argparse.ArgumentTypeError(f"expected {self.describe()}{self.what} (got {text})")
+        return v
+
+
+def _progress_stream(args: argparse.Namespace) -> Any:
+    """Where progress goes: stderr when it is a terminal and ``--quiet`` is not given, else None."""
+    stream = sys.stderr
+    return stream if not getattr(args, "quiet", False) and stream.isatty() else None
+
+
+class _Phases:
+    """Progress of a command made of a few long phases: ``phase("building the plant")`` on one line."""
+
+    def __init__(self, stream: Any, name: str) -> None:
+        import time
+
+        self.stream, self.name, self.t0, self.open = stream, name, time.monotonic(), False
+
+    def __call__(self, text: str) -> None:
+        import time
+
+        if self.stream is None:
+            return
+        self.stream.write(f"\r\x1b[K  {self.name}: {text} ({time.monotonic() - self.t0:.1f} s)")
+        self.stream.flush()
+        self.open = True
+
+    def close(self) -> None:
+        if self.stream is not None and self.open:
+            self.stream.write("\r\x1b[K")
+            self.stream.flush()
+            self.open = False
+
+
+def _refuse_overwrite(out: Any, flag: str, force: bool, names: tuple[str, ...]) -> None:
+    """Refuse (exit 2) an output folder that already holds results of these names, unless ``--force``."""
+    from pathlib import Path
+
+    held = [n for n in names if (Path(out) / n).exists()]
+    if held and not force:
+        raise ConfigError(f"{out}: {flag} already holds the results of a run ({', '.join(held)}); pass --force "
+                          "to overwrite them, or choose another --out")
 
 
 @dataclass(frozen=True)
@@ -66,9 +171,9 @@ def build_parser() -> argparse.ArgumentParser:
         prog="vdcgraph",
         description="Virtual decomposition control (VDC) of flexible-link robots declared in YAML as a graph "
                     "of subsystems (base, flexible links, end effector) joined at ports.",
-        epilog="Exit status: 0 on success, 2 when a robot file (or the command line) is wrong. "
-               "The YAML format is described in docs/format.md. "
-               "Run 'vdcgraph COMMAND --help' for a command's options.",
+        epilog=EXIT_HELP + "\nThe YAML format is described in docs/format.md; 'vdcgraph robots' lists the "
+               "bundled robots.\nRun 'vdcgraph COMMAND --help' for a command's options.",
+        formatter_class=argparse.RawDescriptionHelpFormatter,
     )
     parser.add_argument("--version", action="version", version=f"vdcgraph {__version__}")
     sub = parser.add_subparsers(dest="command", metavar="COMMAND")
@@ -81,7 +186,7 @@ def build_parser() -> argparse.ArgumentParser:
 
 
 def main(argv: list[str] | None = None) -> int:
-    """Run the command line; returns the exit status (0 ok, 2 bad input)."""
+    """Run the command line; returns the exit status (:data:`EXIT_HELP`)."""
     parser = build_parser()
     try:
         args = parser.parse_args(argv)
@@ -123,7 +228,7 @@ def main(argv: list[str] | None = None) -> int:
 
 def _validate_args(p: argparse.ArgumentParser) -> None:
     p.add_argument("files", nargs="+", metavar="FILE", help=ROBOT_HELP + "; several may be given")
-    p.add_argument("-q", "--quiet", action="store_true", help="print nothing for valid files")
+    _output_args(p, "print one JSON list on stdout: per file, ok and the problems (file, line, column, message)")
 
 
 @command(
@@ -139,33 +244,76 @@ def _validate(args: argparse.Namespace) -> int:
     from vdcgraph.description import load_robot
 
     status = EXIT_OK
+    rows: list[dict[str, Any]] = []
     for f in args.files:
         try:
             model = load_robot(f)
         except ConfigError as exc:
             print(str(exc), file=sys.stderr)
             status = EXIT_ERROR
+            rows.append({"file": f, "ok": False, "problems": str(exc).splitlines()})
             continue
-        if not args.quiet:
+        rows.append({"file": f, "ok": True, "name": model.name, "subsystems": len(model.subsystems),
+                     "cuts": len(model.cuts), "problems": []})
+        if not args.quiet and not args.json:
             print(f"ok: {f} ({model.name}: {len(model.subsystems)} subsystems, {len(model.cuts)} cuts)")
+    if args.json:
+        import json
+
+        print(json.dumps(rows, indent=2))
     return status
+
+
+# --------------------------------------------------------------------------------------------- robots
+
+
+def _robots_args(p: argparse.ArgumentParser) -> None:
+    _output_args(p, "print the list as JSON (name, file, description)")
+
+
+@command(
+    "robots", help="list the bundled robots (a name works wherever a robot FILE is asked for)",
+    description="List the robots bundled with vdcgraph, one line each: the name (give it instead of a FILE:\n"
+                "'vdcgraph simulate system1_robust') and the first sentence of its description.\n"
+                "Exit status: 0 done.",
+    configure=_robots_args,
+)
+def _robots(args: argparse.Namespace) -> int:
+    import yaml
+
+    from vdcgraph.description import bundled_robot_path, bundled_robots
+
+    rows = []
+    for name in bundled_robots():
+        path = bundled_robot_path(name)
+        data = yaml.safe_load(path.read_text(encoding="utf-8"))  # the package's own files
+        text = str(data.get("description", "") if isinstance(data, dict) else "")
+        rows.append({"name": name, "file": str(path), "description": text})
+    if args.json:
+        import json
+
+        print(json.dumps(rows, indent=2))
+    elif not args.quiet:
+        width = max(len(r["name"]) for r in rows)
+        for r in rows:
+            print(f"{r['name']:{width}s}  {r['description'].split('. ')[0]}")
+    return EXIT_OK
 
 
 # ------------------------------------------------------------------------------------------- describe
 
 
 def _describe_args(p: argparse.ArgumentParser) -> None:
-    p.add_argument("file", metavar="FILE", help=ROBOT_HELP)
-    p.add_argument("--json", action="store_true",
-                   help="print the compiled model as JSON "
-                        "(subsystems with parameters, cuts, orders, sections)")
+    _robot_arg(p)
+    _output_args(p, "print the compiled model as JSON (subsystems with parameters, cuts, orders, sections)")
 
 
 @command(
     "describe", help="show a robot's subsystems, cuts, orders and settings",
     description="Load a robot and print a table of its subsystems with their parameters and units, the cuts\n"
                 "between ports, the base-to-tip and tip-to-base orders and every section with its defaults\n"
-                "filled in. With --json, the same as machine-readable JSON.",
+                "filled in. With --json, the same as machine-readable JSON.\n"
+                "Exit status: 0 done, 2 bad input.",
     configure=_describe_args,
 )
 def _describe(args: argparse.Namespace) -> int:
@@ -176,7 +324,7 @@ def _describe(args: argparse.Namespace) -> int:
         import json
 
         print(json.dumps(model.to_dict(), indent=2))
-    else:
+    elif not args.quiet:
         print(describe_text(model))
     return EXIT_OK
 
@@ -280,31 +428,102 @@ def _table(rows: list[tuple[str, ...]]) -> list[str]:
 
 # --------------------------------------------------------------------------------------------- simulate
 
-EXIT_DIVERGED = 3
-
 
 def _simulate_args(p: argparse.ArgumentParser) -> None:
-    p.add_argument("robot", help=ROBOT_HELP)
+    _robot_arg(p)
     p.add_argument("--duration", type=float, metavar="T", help="simulated time [s] (default: the file's simulation.duration)")
     p.add_argument("--out", metavar="DIR", help="output folder (default: runs/<robot name>)")
+    _force_arg(p)
     p.add_argument("--plant-modes", metavar="all|K",
                    help="override plant.flexible_modes: 'all' for the converged plant, or keep K flexible modes")
-    p.add_argument("--quiet", action="store_true", help="print nothing but errors")
-    p.add_argument("--realtime", metavar="FACTOR", nargs="?", const=1.0, default=None, type=_realtime_factor,
+    _output_args(p, "print summary.json on stdout")
+    p.add_argument("--realtime", metavar="FACTOR", nargs="?", const=1.0, default=None,
+                   type=_Bounded(float, 1e-3, 1e3, what=" times wall time"),
                    help="advance simulated time at FACTOR x wall time (default FACTOR 1: true speed, for "
-                        "watching a live viewer); without it the run goes as fast as it can")
-    try:
-        from vdcgraph.viz.rerun_log import add_arguments
-    except ImportError:  # pragma: no cover - viz is part of the package
+                        "watching a live viewer; 1e-3 .. 1e3); without it the run goes as fast as it can")
+    _rerun_args(p)
+
+
+def _rerun_args(p: argparse.ArgumentParser) -> None:
+    """The ``--rerun*`` flags (declared here: :mod:`vdcgraph.viz` knows no argparse, and nothing of rerun is
+    imported to build the parser)."""
+    g = p.add_argument_group(
+        "Rerun viewer", "watch the beams move: save a recording, or stream it to a viewer (modes combine)")
+    g.add_argument("--rerun", metavar="PATH.rrd", default=None, type=_rrd_path,
+                   help="save a Rerun recording (open it with 'rerun PATH.rrd'; its folder must exist)")
+    g.add_argument("--rerun-spawn", action="store_true",
+                   help="start the native Rerun viewer (needs a display) and stream to it")
+    g.add_argument("--rerun-serve", action="store_true",
+                   help="serve the web viewer and a gRPC stream on 127.0.0.1 only, print the URL and keep "
+                        "serving after the run until Ctrl-C")
+    g.add_argument("--rerun-connect", metavar="URL", nargs="?", const="rerun+http://127.0.0.1:9876/proxy",
+                   default=None, type=_rerun_url, help="stream to a running viewer (default URL %(const)s)")
+    g.add_argument("--rerun-rate", metavar="HZ", type=_Bounded(float, 0, 1e4, lo_open=True, what=" Hz"),
+                   default=60.0, help="beam shapes per second of simulated time (default %(default)g, at most "
+                                      "1e4); scalars are logged at every step")
+    g.add_argument("--rerun-flows", action="store_true",
+                   help="also stream the audit's cut power flows p and nu of a multi-link robot (slow: the "
+                        "graph audit costs seconds per block); a single link on a free base always has them")
+    g.add_argument("--rerun-deflection-scale", metavar="S", type=_Bounded(float, 0, 1e12, lo_open=True),
+                   default=None,
+                   help="magnify lateral deflections S times (default: the largest about 10%% of the length)")
+
+
+def _rrd_path(text: str) -> str:
+    """``--rerun PATH.rrd``: a file to write in an existing folder (checked before the run)."""
+    import os
+
+    if "\0" in text or not text:
+        raise argparse.ArgumentTypeError(f"expected a file name (got {text!r})")
+    if os.path.isdir(text):
+        raise argparse.ArgumentTypeError(f"{text} is a folder; expected a file such as {os.path.join(text, 'run.rrd')}")
+    parent = os.path.dirname(text) or "."
+    if not os.path.isdir(parent):
+        raise argparse.ArgumentTypeError(f"the folder {parent} of {text} does not exist")
+    return text
+
+
+def _scheduler_address(text: str) -> str:
+    """``--scheduler ADDRESS``: a Dask scheduler address, ``tcp://HOST:PORT`` (or ``HOST:PORT``)."""
+    import re
+
+    if not re.fullmatch(r"[a-z][a-z0-9+]*://\S+|[\w.\-\[\]:]+:\d+", text):
+        raise argparse.ArgumentTypeError(f"expected a Dask scheduler address such as tcp://127.0.0.1:8786 "
+                                         f"(got {text!r})")
+    return text
+
+
+def _rerun_url(text: str) -> str:
+    """``--rerun-connect URL``: a Rerun gRPC address (``rerun+http://HOST:PORT/proxy``)."""
+    if not text.startswith(("rerun://", "rerun+http://", "rerun+https://")) or "\0" in text:
+        raise argparse.ArgumentTypeError(f"expected a Rerun gRPC URL such as rerun+http://127.0.0.1:9876/proxy "
+                                         f"(got {text!r})")
+    return text
+
+
+def _rerun_enabled(args: argparse.Namespace) -> bool:
+    """Whether any ``--rerun*`` output was asked for."""
+    return bool(getattr(args, "rerun", None) or getattr(args, "rerun_spawn", False)
+                or getattr(args, "rerun_serve", False) or getattr(args, "rerun_connect", None))
+
+
+def _check_spawn(args: argparse.Namespace) -> None:
+    """``--rerun-spawn`` needs a display (or a viewer already listening on 9876): refused at once, not after
+    the viewer's own 45 s of logs and a flush time-out."""
+    import os
+    import socket
+
+    if not getattr(args, "rerun_spawn", False) or sys.platform in ("darwin", "win32"):
         return
-    add_arguments(p)
-
-
-def _realtime_factor(text: str) -> float:
-    """``--realtime FACTOR``: a positive finite number, parsed as the ``--rerun-*`` numbers are."""
-    from vdcgraph.viz.rerun_log import positive_float
-
-    return positive_float(text)
+    if os.environ.get("DISPLAY") or os.environ.get("WAYLAND_DISPLAY"):
+        return
+    try:
+        with socket.create_connection(("127.0.0.1", 9876), timeout=0.2):
+            return  # a viewer is listening: spawn reuses it
+    except OSError:
+        pass
+    raise ConfigError("--rerun-spawn: no display to open the native viewer on (DISPLAY and WAYLAND_DISPLAY are "
+                      "unset); use --rerun-serve (a web viewer on 127.0.0.1) or --rerun out.rrd (a recording)")
 
 
 class _ProgressBar:
@@ -368,12 +587,35 @@ def _flags(args: argparse.Namespace, **names: str) -> list[str]:
             if getattr(args, attr, None) is not None]
 
 
+RUN_FILES = ("summary.json", "timeseries.csv", "columns.csv", "robot.yaml")
+"""What ``simulate`` writes into its folder (``--force`` to overwrite an earlier run's)."""
+
+
+def summary_text(s: dict[str, Any], name: str, out: Any) -> str:
+    """The lines ``simulate`` prints: every number with its unit (:func:`~vdcgraph.simulation.result.summary_unit`)."""
+    from vdcgraph.simulation.result import summary_unit
+
+    lines = [f"{name}: {s['steps']} steps of {s['dt'] * 1e3:g} ms ({(s['steps'] - 1) * s['dt']:.4g} s simulated) "
+             f"in {s['wall_time']:.2f} s wall -> {out}/"]
+    keys = ["max_tip_error", "final_tip_error", "max_tip_angle"]
+    keys += [k for k in s if k.startswith("peak_") or k.startswith("command_noise_rms_")]
+    for key in keys:
+        if s.get(key) is not None:
+            lines.append(f"  {key:24s} {s[key]: .4g} {summary_unit(key)}".rstrip())
+    for key in (k for k in s if k.startswith("final_") and k.endswith("_pose")):
+        lines.append(f"  {key:24s} " + " ".join(f"{v: .4g}" for v in s[key]) + "   (x [m], y [m], angle [rad])")
+    return "\n".join(lines)
+
+
 @command(
     "simulate",
     help="run the closed loop (or open loop) and write timeseries.csv and summary.json",
     description="Run the robot's controller against the finite-element plant at the control period.\n"
-                "Writes DIR/timeseries.csv (one column per signal) and DIR/summary.json.\n"
-                "Exit status: 0 done, 2 bad input, 3 diverged (the files keep what was computed).",
+                "Writes DIR/timeseries.csv (one column per signal), DIR/columns.csv (each column's meaning\n"
+                "and unit; docs/outputs.md), DIR/robot.yaml and DIR/summary.json. An earlier run's files in\n"
+                "DIR are not overwritten without --force.\n"
+                "Exit status: 0 done, 2 bad input, 3 diverged (the files keep what was computed), 130/143\n"
+                "interrupted (the files keep what was computed).",
     configure=_simulate_args,
 )
 def _simulate(args: argparse.Namespace) -> int:
@@ -384,14 +626,16 @@ def _simulate(args: argparse.Namespace) -> int:
     from vdcgraph.files import prepare_out_dir
     from vdcgraph.simulation import simulate
 
-    model = load_robot(args.robot)
+    model = load_robot(args.file)
     model = apply_overrides(model, _overrides(args),
                             _flags(args, duration="--duration", plant_modes="--plant-modes"))
+    _check_spawn(args)
     # Checked (and created) before the run, so that an unusable folder costs nothing computed.
-    out = prepare_out_dir(args.out, "--out") if args.out else prepare_out_dir(
-        Path("runs") / model.name, "the default output folder")
-    progress = _ProgressBar(sys.stderr) if sys.stderr.isatty() and not args.quiet else None
-    from vdcgraph.viz import rerun_log
+    flag = "--out" if args.out else "the default output folder"
+    out = prepare_out_dir(args.out if args.out else Path("runs") / model.name, flag)
+    _refuse_overwrite(out, flag, args.force, RUN_FILES)
+    stream = _progress_stream(args)
+    progress = _ProgressBar(stream) if stream is not None else None
 
     # With a --rerun* flag the run is streamed as it is computed (a block at least every 0.25 s of wall time):
     # the viewer shows the beams while they move, and an interrupted run leaves its recording so far.
@@ -401,7 +645,7 @@ def _simulate(args: argparse.Namespace) -> int:
     # and streamed whole.
     try:
         with interrupts.polling():
-            if rerun_log.enabled(args):
+            if _rerun_enabled(args):
                 # The plant and the controller (and what they import) are built before a viewer or a gRPC
                 # server starts in this process: Rerun's server reserves much address space, and under a
                 # memory limit a later import of a compiled module would fail half-way through the run.
@@ -410,7 +654,12 @@ def _simulate(args: argparse.Namespace) -> int:
 
                 plant, controller = plant_mod.build_plant(model), control.build(model)
                 import vdcgraph.analysis.audit_live  # noqa: F401  (the live flows' imports, likewise)
-                live, session = rerun_log.live_from_args(args, model.name)
+                from vdcgraph.viz import rerun_log
+
+                live, session = rerun_log.open_live(
+                    model.name, save=args.rerun, spawn=args.rerun_spawn, serve=args.rerun_serve,
+                    connect=args.rerun_connect, rate_hz=args.rerun_rate,
+                    deflection_scale=args.rerun_deflection_scale, flows=True if args.rerun_flows else None)
             try:
                 result = simulate(model, progress=progress, rerun=live, realtime=args.realtime, plant=plant,
                                   controller=controller)
@@ -432,15 +681,12 @@ def _simulate(args: argparse.Namespace) -> int:
         print(f"interrupted by {signal.Signals(signum).name} at t = {s['steps'] * s['dt']:.4g} s; "
               f"kept {s['steps']} steps in {out}/", file=sys.stderr)
         return 128 + signum
-    if not args.quiet:
-        print(f"{model.name}: {s['steps']} steps in {s['wall_time']:.2f} s wall -> {out}/")
-        keys = ["max_tip_error", "final_tip_error", "max_tip_angle"]
-        keys += [k for k in s if k.startswith("peak_") or k.startswith("command_noise_rms_")]
-        for key in keys:
-            if s.get(key) is not None:
-                print(f"  {key:24s} {s[key]: .4g}")
-        for key in (k for k in s if k.startswith("final_") and k.endswith("_pose")):
-            print(f"  {key:24s} " + " ".join(f"{v: .4g}" for v in s[key]) + "   (x [m], y [m], angle [rad])")
+    if args.json:
+        import json
+
+        print(json.dumps(s, indent=2))
+    elif not args.quiet:
+        print(summary_text(s, model.name, out))
     if session is not None:
         import signal
 
@@ -457,23 +703,23 @@ def _simulate(args: argparse.Namespace) -> int:
 # ------------------------------------------------------------------------------------------------ modes
 
 def _modes_args(p: argparse.ArgumentParser) -> None:
-    p.add_argument("robot", help=ROBOT_HELP)
-    p.add_argument("--count", type=int, default=10, metavar="K", help="how many modes to list (default 10)")
-    p.add_argument("--json", action="store_true", help="machine-readable output")
+    _robot_arg(p)
+    p.add_argument("--count", type=_Bounded(int, 1, 10**9), default=10, metavar="K",
+                   help="how many modes to list (default 10; more than the plant has lists them all)")
+    _output_args(p, "print the modes as JSON")
 
 
 @command("modes", help="the plant's natural frequencies", configure=_modes_args,
          description="Natural frequencies of the robot's finite-element plant (rigid-body modes at 0),\n"
-                     "in rad/s and Hz, and whether each is retained by plant.flexible_modes.")
+                     "in rad/s and Hz, and whether each is retained by plant.flexible_modes.\n"
+                     "Exit status: 0 done, 2 bad input.")
 def _modes(args: argparse.Namespace) -> int:
     import json
 
     from vdcgraph.description import load_robot
     from vdcgraph.plant import natural_frequencies
 
-    if args.count < 1:
-        raise ConfigError(f"--count must be >= 1 (got {args.count})")
-    model = load_robot(args.robot)
+    model = load_robot(args.file)
     omega, n_rigid = natural_frequencies(model)
     keep = omega.size if model.plant.flexible_modes == "all" else n_rigid + int(model.plant.flexible_modes)
     rows = [{"index": i, "kind": "rigid" if i < n_rigid else "flexible", "omega_rad_s": float(w),
@@ -482,6 +728,8 @@ def _modes(args: argparse.Namespace) -> int:
     if args.json:
         print(json.dumps({"robot": model.name, "elements_per_link": model.plant.elements,
                           "total_modes": int(omega.size), "rigid_modes": n_rigid, "modes": rows}, indent=2))
+        return EXIT_OK
+    if args.quiet:
         return EXIT_OK
     print(f"{model.name}: {omega.size} modes ({n_rigid} rigid), {model.plant.elements} elements per link")
     print(f"  {'#':>3s}  {'kind':8s}  {'omega [rad/s]':>14s}  {'f [Hz]':>12s}  retained")
@@ -494,13 +742,17 @@ def _modes(args: argparse.Namespace) -> int:
 # -------------------------------------------------------------------------------------------- stability
 
 def _stability_args(p: argparse.ArgumentParser) -> None:
-    p.add_argument("robot", help=ROBOT_HELP)
-    p.add_argument("--json", action="store_true", help="machine-readable output")
+    _robot_arg(p)
+    _output_args(p, "print the report as JSON")
     p.add_argument("--plant-modes", metavar="all|K", help="override plant.flexible_modes")
-    p.add_argument("--zeta", type=float, metavar="Z", help="override the plant's modal damping ratio")
-    p.add_argument("--top", type=int, default=8, metavar="K", help="how many least-stable eigenvalues (default 8)")
+    p.add_argument("--zeta", type=float, metavar="Z", help="override the plant's modal damping ratio (0 .. 10)")
+    p.add_argument("--top", type=_Bounded(int, 1, 10**6), default=8, metavar="K",
+                   help="how many least-stable eigenvalues (default 8; more than there are lists them all)")
     p.add_argument("--plant-set", action="store_true",
                    help="certify every member of the file's plant_set and report the worst (docs/damping.md)")
+    p.add_argument("--suggest", action="store_true",
+                   help="when not stable: say which gain or cutoff to change in which direction (from where "
+                        "the bad eigenvalues live) and try a few such changes, certifying each")
 
 
 @command(
@@ -508,7 +760,8 @@ def _stability_args(p: argparse.ArgumentParser) -> None:
     help="certify the closed loop: exact spectral radius of the sampled plant + controller",
     description="Forms the exact one-sample map of the closed loop (plant under zero-order hold, controller,\n"
                 "filters) and reports its spectral radius, a verdict, the least-stable eigenvalues with\n"
-                "where they live, and the closed-loop damping of the first flexible modes.\n"
+                "where they live, and the closed-loop damping of the first flexible modes. With --suggest,\n"
+                "an unstable verdict ends with advice and a certified change found by a small search.\n"
                 "Exit status: 0 stable, 1 unstable or marginal, 2 bad input.",
     configure=_stability_args,
 )
@@ -518,7 +771,7 @@ def _stability(args: argparse.Namespace) -> int:
     from vdcgraph.analysis.stability import stability
     from vdcgraph.description import load_robot
 
-    model = load_robot(args.robot)
+    model = load_robot(args.file)
     changes: dict[str, dict[str, Any]] = {}
     if args.plant_modes is not None:
         changes = _overrides(argparse.Namespace(plant_modes=args.plant_modes, duration=None))
@@ -532,12 +785,44 @@ def _stability(args: argparse.Namespace) -> int:
     if model.controller.type == "open_loop":
         raise ConfigError(f"{model.source_path}: stability needs a feedback controller (controller.type is open_loop)")
     if args.plant_set:
+        import contextlib
+        import io
+
         from vdcgraph.analysis.plant_set import plant_set_command
 
-        return plant_set_command(model, as_json=args.json)
-    report = stability(model, top=max(1, args.top))
-    print(json.dumps(report.to_dict(), indent=2) if args.json else report.text())
-    return EXIT_OK if report.verdict == "stable" else 1
+        quiet = args.quiet and not args.json
+        with contextlib.redirect_stdout(io.StringIO()) if quiet else contextlib.nullcontext():
+            return plant_set_command(model, as_json=args.json)
+    phase = _Phases(_progress_stream(args), "stability")
+    try:
+        from vdcgraph import control
+        from vdcgraph import plant as plant_mod
+
+        phase("building the plant")
+        P = plant_mod.build_plant(model)
+        phase("building the controller")
+        C = control.build(model)
+        phase(f"forming the {P.n_state + C.n_state}-state closed loop and its eigenvalues")
+        report = stability(model, top=args.top, plant=P, controller=C)
+        suggestion = None
+        if args.suggest and report.verdict != "stable":
+            from vdcgraph.analysis.suggest import suggest
+
+            suggestion = suggest(model, report, progress=phase)
+    finally:
+        phase.close()
+    if args.json:
+        doc = report.to_dict()
+        if args.suggest:
+            doc["suggestion"] = suggestion.to_dict() if suggestion is not None else None
+        print(json.dumps(doc, indent=2))
+    elif not args.quiet:
+        print(report.text())
+        if suggestion is not None:
+            print(suggestion.text())
+        elif args.suggest:
+            print("  --suggest: nothing to change, the closed loop is certified stable")
+    return EXIT_OK if report.verdict == "stable" else EXIT_FAILED
 
 
 def _tune_args(p: argparse.ArgumentParser) -> None:
@@ -666,18 +951,23 @@ class _audit_progress:
 
 # ------------------------------------------------------------------------------------------------ sweep
 
+MAX_WORKERS = 256
+"""``sweep --workers`` at most: local worker processes (each holds a robot's plant and controller)."""
+
+
 def _sweep_args(p: argparse.ArgumentParser) -> None:
     p.add_argument("file", metavar="FILE", help="a sweep YAML file, or the name of a bundled sweep "
                                                 "(system1_stiffness, system2_montecarlo, system1_map)")
-    p.add_argument("--workers", type=int, metavar="N",
-                   help="worker processes of the local Dask cluster (default: one per core; 0: no Dask, "
+    p.add_argument("--workers", type=_Bounded(int, 0, MAX_WORKERS), metavar="N",
+                   help="worker processes of the local Dask cluster, 0 .. 256 (default: one per core; 0: no Dask, "
                         "compute in this process)")
-    p.add_argument("--scheduler", metavar="ADDRESS",
+    p.add_argument("--scheduler", metavar="ADDRESS", type=_scheduler_address,
                    help="run on an existing Dask cluster (tcp://host:8786) instead of a local one")
     p.add_argument("--out", metavar="DIR", help="output folder (default: runs/<sweep name>)")
     p.add_argument("--resume", action="store_true", help="keep the points already in DIR, compute the others")
+    _force_arg(p)
     p.add_argument("--no-report", action="store_true", help="do not write report.html and the pictures")
-    p.add_argument("--quiet", action="store_true", help="print nothing but errors")
+    _output_args(p, "print the outcome as JSON (points, failed, wall time [s], folder, the summary lines)")
 
 
 class _SweepProgress(_ProgressBar):
@@ -732,17 +1022,18 @@ def _sweep(args: argparse.Namespace) -> int:
     from vdcgraph.sweeps import load_sweep, sweep
     from vdcgraph.sweeps.summary import summary_lines
 
-    if args.workers is not None and args.workers < 0:
-        raise ConfigError(f"--workers must be >= 0 (got {args.workers})")
     if args.workers is not None and args.scheduler:
         raise ConfigError("--workers and --scheduler exclude each other (the cluster at ADDRESS has its workers)")
     from vdcgraph.files import prepare_out_dir
 
     spec = load_sweep(args.file)
     # Checked (and created) before the first point, so that an unusable folder costs nothing computed.
-    out = prepare_out_dir(args.out, "--out") if args.out else prepare_out_dir(
-        Path("runs") / spec.name, "the default output folder")
-    progress = _SweepProgress(sys.stderr) if sys.stderr.isatty() and not args.quiet else None
+    flag = "--out" if args.out else "the default output folder"
+    out = prepare_out_dir(args.out if args.out else Path("runs") / spec.name, flag)
+    if not args.resume:
+        _refuse_overwrite(out, flag, args.force, ("results.parquet", "points"))
+    stream = _progress_stream(args)
+    progress = _SweepProgress(stream) if stream is not None else None
     t0 = time.perf_counter()
     try:
         table = sweep(spec, workers=args.workers, scheduler=args.scheduler, out=out, resume=args.resume,
@@ -767,11 +1058,17 @@ def _sweep(args: argparse.Namespace) -> int:
         from vdcgraph.sweeps import write_report
 
         write_report(table, spec, out)
-    if not args.quiet:
+    if args.json:
+        import json
+
+        print(json.dumps({"sweep": spec.name, "points": table.num_rows, "failed": failed, "wall_time": wall,
+                          "out": str(out), "summary": [line.strip() for line in summary_lines(table, spec)]},
+                         indent=2))
+    elif not args.quiet:
         print(f"{spec.name}: {table.num_rows} points, {failed} failed, in {wall:.1f} s -> {out}/")
         for line in summary_lines(table, spec):
             print(line)
-    return 1 if failed else EXIT_OK
+    return EXIT_FAILED if failed else EXIT_OK
 
 
 # Last, after every command has registered itself above: ``python -m vdcgraph.cli`` sees them all.

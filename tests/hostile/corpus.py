@@ -324,7 +324,7 @@ def saved_run(out: str) -> Callable[[Outcome], str | None]:
             if not (d / n).is_file():
                 return f"{n} missing from {out}"
         leftovers = [p.name for p in d.iterdir() if p.name not in ("summary.json", "timeseries.csv",
-                                                                      "robot.yaml")]
+                                                                      "columns.csv", "robot.yaml")]
         if leftovers:
             return f"left temporary files: {leftovers}"
         return None

@@ -57,7 +57,7 @@ def test_bad_input_is_one_located_line_and_exit_2(tmp_path, capsys):
     assert "Traceback" not in err and len(err.strip().splitlines()) == 1
     assert not (tmp_path / "o").exists()
     assert main(["sweep", str(tmp_path / "s.yaml"), "--workers", "-1"]) == 2
-    assert "--workers must be >= 0 (got -1)" in capsys.readouterr().err
+    assert "argument --workers: expected a whole number in [0, 256] (got -1)" in capsys.readouterr().err
     assert main(["sweep", "no_such_sweep"]) == 2
     assert "no bundled sweep of that name" in capsys.readouterr().err
 

@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 import _thread
-import argparse
 import subprocess
 import sys
 import threading
@@ -75,10 +74,9 @@ def _static(path, entity, component):
 
 
 def test_import_is_light():
-    code = ("import sys, argparse, vdcgraph, vdcgraph.viz, vdcgraph.viz.rerun_log as r; "
-            "p = argparse.ArgumentParser(); r.add_arguments(p); a = p.parse_args([]); "
-            "assert r.from_args(a, None) is False and r.snapshot_every_for_args(a, 1e-3) is None; "
-            "assert 'rerun' not in sys.modules, 'rerun imported'")
+    code = ("import sys, vdcgraph, vdcgraph.viz, vdcgraph.viz.rerun_log as r, vdcgraph.cli as c; "
+            "c.main(['simulate', '--help']); "
+            "assert 'rerun' not in sys.modules, 'rerun imported'; assert 'argparse' not in r.__dict__")
     subprocess.run([sys.executable, "-c", code], check=True)
 
 
@@ -208,17 +206,16 @@ def test_without_snapshots_says_so(run, tmp_path):
     assert "no snapshots" in _static(path, "/model/notes", "TextDocument:text")
 
 
-def test_from_args_saves(run, tmp_path):
-    p = argparse.ArgumentParser()
-    rerun_log.add_arguments(p)
+def test_log_finished_saves(run, tmp_path, capsys):
+    from vdcgraph.cli import main
+
     out = tmp_path / "cli.rrd"
-    args = p.parse_args(["--rerun", str(out), "--rerun-rate", "30"])
-    assert rerun_log.snapshot_every_for_args(args, run.model.simulation.dt) == 33
-    assert rerun_log.from_args(args, run) is True
+    assert rerun_log.snapshot_every(run.model.simulation.dt, 30) == 33
+    rerun_log.log_finished(run, save=str(out), rate_hz=30)
     step, _ = _temporal(out, "/robot/link/actual", "LineStrips2D:strips")
     assert 0 < np.median(np.diff(step)) <= 34  # 60 Hz snapshots decimated to about 30 Hz
-    with pytest.raises(SystemExit):
-        p.parse_args(["--rerun-rate", "0"])
+    assert main(["simulate", "paper_system1", "--rerun-rate", "0"]) == 2  # the flags live in the cli
+    assert "argument --rerun-rate: expected a number in (0, 10000] Hz (got 0)" in capsys.readouterr().err
 
 
 def _listening(port):

@@ -1,7 +1,7 @@
 """Rerun recordings of a run: moving beam shapes, time series, the robot file, a ready layout.
 
-Nothing here imports ``rerun`` at module level: the command line can add the flags
-(:func:`add_arguments`) and skip everything when no flag is given.
+Nothing here imports ``rerun`` at module level (nor argparse: the command line's ``--rerun*`` flags live in
+:mod:`vdcgraph.cli`, which passes their values to :func:`open_live`).
 
 While a run is computed, ``simulate(model, rerun=stream)`` streams it (block by block, the same entities
 as below: :mod:`vdcgraph.viz.rerun_live`); that is what the command line's flags do. A finished run is
@@ -63,7 +63,6 @@ points are ``(x, -y_display)``; see :func:`to_screen`).
 
 from __future__ import annotations
 
-import argparse
 import dataclasses
 import math
 import os
@@ -80,15 +79,12 @@ from urllib.parse import quote
 __all__ = [
     "DEFAULT_RATE_HZ",
     "RerunSession",
-    "add_arguments",
-    "enabled",
-    "from_args",
-    "live_from_args",
     "from_screen",
+    "log_finished",
     "log_run",
+    "open_live",
     "open_stream",
     "snapshot_every",
-    "snapshot_every_for_args",
     "to_screen",
 ]
 
@@ -884,89 +880,41 @@ def open_stream(*, save: str | None = None, spawn: bool = False, serve: bool = F
     return stream, RerunSession(stream, proc, web_url, grpc_url, log, out)
 
 
-# ------------------------------------------------------------------------------------------- CLI
+# ------------------------------------------------------------------------------------------- modes
+# (the command line's --rerun* flags are declared in vdcgraph.cli; these take their values)
 
 
-def add_arguments(parser: argparse.ArgumentParser) -> None:
-    """Add the ``--rerun*`` options to a subcommand's parser (imports nothing of rerun)."""
-    g = parser.add_argument_group(
-        "Rerun viewer", "watch the beams move: save a recording, or stream it to a viewer (modes combine)")
-    g.add_argument("--rerun", metavar="PATH.rrd", default=None,
-                   help="save a Rerun recording (open it with 'rerun PATH.rrd')")
-    g.add_argument("--rerun-spawn", action="store_true",
-                   help="start the native Rerun viewer and stream to it")
-    g.add_argument("--rerun-serve", action="store_true",
-                   help="serve the web viewer and a gRPC stream on 127.0.0.1 only, print the URL and keep "
-                        "serving after the run until Ctrl-C")
-    g.add_argument("--rerun-connect", metavar="URL", nargs="?", const="rerun+http://127.0.0.1:9876/proxy",
-                   default=None, help="stream to a running viewer (default URL %(const)s)")
-    g.add_argument("--rerun-rate", metavar="HZ", type=positive_float, default=DEFAULT_RATE_HZ,
-                   help="beam shapes per second of simulated time (default %(default)g); scalars are logged "
-                        "at every step")
-    g.add_argument("--rerun-flows", action="store_true",
-                   help="also stream the audit's cut power flows p and nu of a multi-link robot (slow: the "
-                        "graph audit costs seconds per block); a single link on a free base always has them")
-    g.add_argument("--rerun-deflection-scale", metavar="S", type=positive_float, default=None,
-                   help="magnify lateral deflections S times (default: the largest about 10%% of the length)")
-
-
-def positive_float(text: str) -> float:
-    """An argparse type: a positive finite number (the Rerun flags' and ``--realtime``'s)."""
-    try:
-        v = float(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"expected a number, got {text!r}") from None
-    if not (v > 0 and math.isfinite(v)):
-        raise argparse.ArgumentTypeError(f"expected a positive number, got {text!r}")
-    return v
-
-
-def enabled(args: argparse.Namespace) -> bool:
-    """Whether any ``--rerun*`` output was asked for."""
-    return bool(getattr(args, "rerun", None) or getattr(args, "rerun_spawn", False)
-                or getattr(args, "rerun_serve", False) or getattr(args, "rerun_connect", None))
-
-
-def snapshot_every_for_args(args: argparse.Namespace, dt: float) -> int | None:
-    """``snapshot_every`` for ``simulate`` given the parsed flags (None when Rerun is off)."""
-    if not enabled(args):
-        return None
-    return snapshot_every(dt, getattr(args, "rerun_rate", DEFAULT_RATE_HZ))
-
-
-def live_from_args(args: argparse.Namespace, name: str, *, out: Any = None) -> tuple[Any, RerunSession]:
-    """The :class:`~vdcgraph.viz.rerun_live.LiveLogger` and the session of the ``--rerun*`` flags, for
-    ``simulate(..., rerun=logger)``; call the session after the run (``finish``), or ``session.close()``
-    when the run is abandoned."""
+def open_live(name: str, *, save: str | None = None, spawn: bool = False, serve: bool = False,
+              connect: str | None = None, rate_hz: float = DEFAULT_RATE_HZ,
+              deflection_scale: float | None = None, flows: bool | None = None,
+              out: Any = None) -> tuple[Any, RerunSession]:
+    """A :class:`~vdcgraph.viz.rerun_live.LiveLogger` streaming to the sinks of :func:`open_stream`, and the
+    session, for ``simulate(..., rerun=logger)``; call the session after the run (``finish``), or
+    ``session.close()`` when the run is abandoned."""
     from vdcgraph.viz.rerun_live import LiveLogger
 
-    stream, finish = open_stream(save=args.rerun, spawn=args.rerun_spawn, serve=args.rerun_serve,
-                                 connect=args.rerun_connect, name=name, out=out)
+    stream, finish = open_stream(save=save, spawn=spawn, serve=serve, connect=connect, name=name, out=out)
     try:
-        live = LiveLogger(stream, rate_hz=args.rerun_rate,
-                          deflection_scale=getattr(args, "rerun_deflection_scale", None),
-                          flows=True if getattr(args, "rerun_flows", False) else None)
+        live = LiveLogger(stream, rate_hz=rate_hz, deflection_scale=deflection_scale, flows=flows)
     except BaseException:
         finish.close()
         raise
     return live, finish
 
 
-def from_args(args: argparse.Namespace, result: Any, *, out: Any = None) -> bool:
-    """Do what the ``--rerun*`` flags ask with a finished run; False (and nothing imported) without them.
+def log_finished(result: Any, *, save: str | None = None, spawn: bool = False, serve: bool = False,
+                 connect: str | None = None, rate_hz: float = DEFAULT_RATE_HZ,
+                 deflection_scale: float | None = None, out: Any = None) -> None:
+    """Log a finished run to the sinks of :func:`open_stream` and deliver it (:func:`log_run`, then ``finish``).
 
-    Blocks until Ctrl-C with ``--rerun-serve``. Raises :class:`RerunError` (a RuntimeError, one-line
-    message) when a viewer or server cannot be reached within :data:`FLUSH_TIMEOUT`.
+    Blocks until Ctrl-C with ``serve``. Raises :class:`RerunError` (a RuntimeError, one-line message) when a
+    viewer or server cannot be reached within :data:`FLUSH_TIMEOUT`.
     """
-    if not enabled(args):
-        return False
-    stream, finish = open_stream(save=args.rerun, spawn=args.rerun_spawn, serve=args.rerun_serve,
-                                 connect=args.rerun_connect, name=result.model.name, out=out)
+    stream, finish = open_stream(save=save, spawn=spawn, serve=serve, connect=connect, name=result.model.name,
+                                 out=out)
     try:
-        log_run(result, stream, rate_hz=args.rerun_rate,
-                deflection_scale=getattr(args, "rerun_deflection_scale", None))
+        log_run(result, stream, rate_hz=rate_hz, deflection_scale=deflection_scale)
     except BaseException:
         finish.close()
         raise
     finish()
-    return True
