@@ -34,6 +34,7 @@ def test_open_loop_robots_simulate(name):
     assert not r.diverged
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("name", [n for n in NAMES if n not in OPEN_LOOP])
 def test_certified_stable_and_simulates(name):
     model = vdcgraph.load_robot(name)

@@ -192,6 +192,7 @@ def test_format_reference_mentions_every_key():
     assert missing == []
 
 
+@pytest.mark.slow
 def test_python_dash_m_runs_every_command(tmp_path):
     """``python -m vdcgraph.cli simulate`` used to fail: the __main__ block ran before simulate registered."""
     import subprocess

@@ -5,6 +5,8 @@ from __future__ import annotations
 
 import ast
 
+import pytest
+
 from tests.conftest import ROOT
 
 PKG = ROOT / "vdcgraph"
@@ -31,6 +33,7 @@ def test_plant_and_control_never_import_each_other():
         assert not [m for m in _imports(path) if m.startswith("vdcgraph.plant")], path
 
 
+@pytest.mark.slow
 def test_viewers_and_plots_stay_at_the_edges():
     allowed = {PKG / "viz", PKG / "analysis" / "report.py", PKG / "sweeps" / "report.py"}
     for path in PKG.rglob("*.py"):

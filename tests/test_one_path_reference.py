@@ -21,6 +21,7 @@ from vdcgraph.analysis.stability import stability
 REFERENCE = json.loads((DATA / "one_path_reference.json").read_text())
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("name", sorted(REFERENCE))
 def test_same_results_as_before_one_path(name):
     ref = REFERENCE[name]

@@ -507,6 +507,10 @@ def _rerun_enabled(args: argparse.Namespace) -> bool:
                 or getattr(args, "rerun_serve", False) or getattr(args, "rerun_connect", None))
 
 
+VIEWER_PORT = 9876
+"""Where ``--rerun-spawn`` finds (or starts) the native viewer (Rerun's default gRPC port)."""
+
+
 def _check_spawn(args: argparse.Namespace) -> None:
     """``--rerun-spawn`` needs a display (or a viewer already listening on 9876): refused at once, not after
     the viewer's own 45 s of logs and a flush time-out."""
@@ -518,7 +522,7 @@ def _check_spawn(args: argparse.Namespace) -> None:
     if os.environ.get("DISPLAY") or os.environ.get("WAYLAND_DISPLAY"):
         return
     try:
-        with socket.create_connection(("127.0.0.1", 9876), timeout=0.2):
+        with socket.create_connection(("127.0.0.1", VIEWER_PORT), timeout=0.2):
             return  # a viewer is listening: spawn reuses it
     except OSError:
         pass

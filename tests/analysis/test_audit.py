@@ -117,6 +117,7 @@ def _cli(argv):
     return main(["audit", *argv])
 
 
+@pytest.mark.slow
 def test_cli_file_writes_json_md_and_self_contained_html(tmp_path, capsys):
     out = tmp_path / "a"
     code = _cli(["system2_robust", "--duration", "6", "--out", str(out), "--quiet", "--series"])
@@ -133,6 +134,7 @@ def test_cli_file_writes_json_md_and_self_contained_html(tmp_path, capsys):
     assert not (tmp_path / "b" / "audit_series.npz").exists()
 
 
+@pytest.mark.slow
 def test_run_dir_is_rederived_and_checked(tmp_path):
     model = vdcgraph.load_robot("system1_robust").with_overrides(simulation={"duration": 2.0})
     run = tmp_path / "run"

@@ -39,6 +39,7 @@ def _law_term(model, result, flows):
     return j.k_q, e_q[1:n + 1], result.series["joint.qd_r"][1:n + 1]
 
 
+@pytest.mark.slow
 def test_joint_identity_of_issue_5_to_1e10(two_link):
     """At the joint, p_B2 - p_T1 = -k_q * (the law's filtered velocity error) * (qd_r - qd) at every step."""
     model, result, flows, _ = two_link
@@ -84,6 +85,7 @@ class _InjectingJoint(GraphVDC):
             log[10 + 4 * i + 3] = u[n_base + i]
 
 
+@pytest.mark.slow
 def test_joint_law_that_injects_power_fails_at_the_joint():
     model = vdcgraph.load_robot("two_link_arm")
     ctrl = build_controller(model, compiled=False)
@@ -100,6 +102,7 @@ def test_joint_law_that_injects_power_fails_at_the_joint():
     assert {c.id for c in r.failing()} <= {"cut.link1.T->joint->link2.B", "joint.joint.dissipation"}
 
 
+@pytest.mark.slow
 def test_welded_pair_audits_like_the_single_link():
     """Two welded halves: the same outer-port energies as system1_robust's one link, a rigid cut that agrees."""
     pair = audit(vdcgraph.load_robot("welded_pair"), T)
@@ -112,6 +115,7 @@ def test_welded_pair_audits_like_the_single_link():
     assert pair.exit_code == 0
 
 
+@pytest.mark.slow
 def test_spacecraft_body_and_free_appendage():
     r = audit(vdcgraph.load_robot("spacecraft"), T)
     assert r.exit_code == 0
@@ -123,6 +127,7 @@ def test_spacecraft_body_and_free_appendage():
     assert all(c.cause != "unexplained" for c in r.checks if c.verdict != "pass"), r.text()
 
 
+@pytest.mark.slow
 def test_graph_end_effector_budget_holds_the_integral_terms():
     """welded_pair carries Table 1's tip wrench gains: the graph audit's end-effector budget includes the
     integral terms' nu and passes."""
@@ -132,6 +137,7 @@ def test_graph_end_effector_budget_holds_the_integral_terms():
     assert b.details["nu_max_J"] > 0.0
 
 
+@pytest.mark.slow
 def test_marching_graph_robot_audits():
     """The graph audit takes the marching too (rows re-derived from the state before each step, the stored
     fields on the plant's nodes): welded_pair with the march on a damped converged plant; its budgets close,
@@ -160,6 +166,7 @@ def _system2_halves(cutoff: float):
     return load_robot_text(text, "system2_halves.yaml").with_overrides(controller={"jet_cutoff": cutoff})
 
 
+@pytest.mark.slow
 def test_tip_cut_mismatch_is_the_jet_filter():
     """System II's large integral gain k_mI makes the end effector's unfiltered tip wrench and the one the
     series field takes (through the jet filter) differ: a warn whose cause is named, and which shrinks as

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import numpy as np
+import pytest
 
 import vdcgraph
 from vdcgraph.analysis.frozen_time import frozen_time_radius
@@ -19,6 +20,7 @@ def test_frozen_at_rest_equals_the_small_motion_certificate():
     assert abs(curve.radius[0] - cert.spectral_radius) < 2e-7, (curve.radius[0], cert.spectral_radius)
 
 
+@pytest.mark.slow
 def test_frozen_curve_along_the_quarter_turn_is_stable():
     model = vdcgraph.load_robot("rotary_large")
     curve = frozen_time_radius(model, [0.0, 0.5, 1.0, 1.5, 2.0])

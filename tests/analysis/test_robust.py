@@ -29,6 +29,7 @@ def robust_run(request):
     return request.param, model, vdcgraph.simulate(model)
 
 
+@pytest.mark.slow
 def test_certified_stable_and_tracks(robust_run):
     name, model, r = robust_run
     assert stability(model).spectral_radius < 1.0

@@ -20,6 +20,7 @@ VARIANTS = {
 }
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("variant", sorted(VARIANTS))
 def test_compiled_equals_readable_on_a_run(robot_variant, variant):
     model = robot_variant("paper_system1.yaml", VARIANTS[variant])
@@ -88,6 +89,7 @@ def test_tip_wrench_law_is_49_50(name):
         assert names["m_Tr"] == pytest.approx(p.k_mv * e[1] + p.k_mI * integral[1], rel=1e-12)
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("variant", sorted(VARIANTS))
 def test_one_path_equals_the_single_link_oracle_in_closed_loop(robot_variant, variant):
     """k_v > 0 and the tip low-pass in the graph solver: on the paper's link it equals the oracle (the former

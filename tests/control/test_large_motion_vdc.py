@@ -25,6 +25,7 @@ def _errors(result):
     return float(e[t <= MOVE].max()), float(e[t >= SETTLED].max())
 
 
+@pytest.mark.slow
 def test_tracks_the_quarter_turn(robot_variant):
     model = robot_variant("rotary_large.yaml").with_overrides(simulation={"duration": SETTLED + 0.5})
     r = vdcgraph.simulate(model)
@@ -39,6 +40,7 @@ def test_tracks_the_quarter_turn(robot_variant):
     assert 3.0 < r.summary["peak_m_B"] < 3.3
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("plant", ["EI_scale: 0.8", "EI_scale: 1.25"])
 def test_robust_to_the_stiffness(robot_variant, plant):
     model = robot_variant("rotary_large.yaml", {"zeta: 0.002": f"zeta: 0.002\n  {plant}"})
@@ -48,6 +50,7 @@ def test_robust_to_the_stiffness(robot_variant, plant):
     assert during <= 1.0e-3 and after <= 1.0e-5, (during, after)  # measured 8.66e-4 / 3.01e-4; 1.3e-9 / 5.1e-10
 
 
+@pytest.mark.slow
 def test_compiled_equals_readable(robot_variant):
     model = robot_variant("rotary_large.yaml").with_overrides(simulation={"duration": 1.0})
     slow = vdcgraph.simulate(model, controller=build_controller(model, compiled=False))
@@ -55,6 +58,7 @@ def test_compiled_equals_readable(robot_variant):
     assert np.abs(slow["m_B"] - fast["m_B"]).max() <= 1e-9 * np.abs(fast["m_B"]).max()
 
 
+@pytest.mark.slow
 def test_small_motion_limit_equals_the_linear_controller(robot_variant):
     """At 1e-3 of the motion: the large-motion controller's commands are today's linear controller's.
 
@@ -85,6 +89,7 @@ def test_small_motion_limit_equals_the_linear_controller(robot_variant):
     assert np.abs(S["m_B"] - own["m_B"]).max() <= 1e-5 * peak  # measured 6.5e-6: the plants' agreement
 
 
+@pytest.mark.slow
 def test_rigid_computed_torque_leaves_the_link_ringing(robot_variant):
     """Versus doing nothing: the same move under rigid-body computed torque (same plant, same filter)."""
     model = robot_variant("rotary_large.yaml").with_overrides(simulation={"duration": 3.0})

@@ -24,6 +24,7 @@ def _drive(ctrl, meas, ref):
     return out
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("name", ["paper_system1", "system1_robust", "paper_system2", "system2_robust"])
 def test_graph_solver_equals_single_link_law(name):
     """The one path every robot takes equals the oracle (tests/oracle/single_link.py: an independent
@@ -45,6 +46,7 @@ def _welded_measurements(r):
     return np.column_stack([r["y0"], r["yp0"], mid, mid, mid, mid, r["yl"], r["ypl"]])
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("method", ["marching", "series"])
 def test_welded_halves_equal_one_link(robot_variant, method):
     """Marching with N/2 sections per half against N: the same law; the series splits exactly too."""
@@ -66,6 +68,7 @@ def test_welded_closed_loop_equals_single_link():
     assert np.abs(rw["half2.yl"] - rs["yl"]).max() < 1e-8
 
 
+@pytest.mark.slow
 def test_two_link_arm_is_certified_and_tracks():
     model = vdcgraph.load_robot("two_link_arm")
     assert stability(model).verdict == "stable"
@@ -86,6 +89,7 @@ def test_pivot_releases_the_tip_slope_so_the_base_stays_put():
     assert r["ypl"][-1] == pytest.approx(r["y_d"][-1] / link.length, rel=1e-2)  # rotated as a whole
 
 
+@pytest.mark.slow
 def test_chain10_is_certified_stable_and_runs():
     model = vdcgraph.load_robot("chain10")
     assert stability(model).verdict == "stable"

@@ -4,6 +4,8 @@ from __future__ import annotations
 
 import importlib.util
 
+import pytest
+
 from tests.conftest import ROOT
 
 
@@ -14,6 +16,7 @@ def _load():
     return mod
 
 
+@pytest.mark.slow
 def test_reproduction_numbers_and_figures(tmp_path):
     mod = _load()
     results = mod.run_paper()

@@ -22,6 +22,7 @@ CASES = corpus.cases()
 RUN = [c for c in CASES if SLOW or c.id in corpus.QUICK]
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("case", RUN, ids=[c.id for c in RUN])
 def test_case_is_clean(case: corpus.Case, tmp_path: Path) -> None:
     outcome = corpus.run_case(case, tmp_path)
@@ -35,6 +36,7 @@ def test_every_kind_has_a_case() -> None:
     assert {c.id for c in CASES} >= corpus.QUICK
 
 
+@pytest.mark.slow
 def test_the_harness_sees_a_bad_case(tmp_path: Path) -> None:
     """The checks can fail: a write outside the output folder, a wrong exit status, a traceback."""
     case = corpus.Case("harness.outside", "names", ["simulate", "{in}/r.yaml", "--quiet", "--out", "{root}/x"],

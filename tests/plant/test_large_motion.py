@@ -46,6 +46,7 @@ def _rel(a: np.ndarray, b: np.ndarray) -> float:
 # ------------------------------------------------------------------------------------ the reference
 
 
+@pytest.mark.slow
 def test_pivot_quarter_turn_matches_exudyn_with_zoh_torque():
     """The bundled robot as a user runs it (torque sampled every 1 ms and held) against the exact engine."""
     ref = _reference()
@@ -59,6 +60,7 @@ def test_pivot_quarter_turn_matches_exudyn_with_zoh_torque():
     assert abs(result["pin.phi"][2000] - 1.5707874) < 5e-3 * np.pi / 2  # a quarter turn at t = T
 
 
+@pytest.mark.slow
 def test_pivot_quarter_turn_matches_exudyn_with_continuous_torque():
     """The torque sampled at the middle of each hold (second order in dt): the hold delay vanishes and the
     rigid motion and tip pose agree to a few 1e-6 of max|signal|."""
@@ -85,6 +87,7 @@ def _small_pairs(big: dict, lin: dict) -> dict[str, tuple[np.ndarray, np.ndarray
             "thetal": (big["tip.angle"], lin["ypl"]), "wl": (big["yl"], w_lin)}
 
 
+@pytest.mark.slow
 def test_small_motion_limit_equals_linear_plant():
     """At 1e-3 of the torque, with every mode of the mesh kept, the large-motion plant is the linear plant
     (the linear part of its step is the exact zero-order hold), and both are the reference scaled."""
@@ -240,6 +243,7 @@ simulation: {dt: 1e-3, duration: 1.5}
 """
 
 
+@pytest.mark.slow
 def test_rigid_limit_equals_closed_form_two_link_arm(tmp_path):
     """EI x 1e6: shoulder and elbow follow the rigid two-link arm's equations of motion under the torques."""
     path = tmp_path / "rigid_two_link.yaml"
@@ -269,6 +273,7 @@ def test_rigid_limit_equals_closed_form_two_link_arm(tmp_path):
 # ------------------------------------------------------------------------------------------ energy
 
 
+@pytest.mark.slow
 def test_energy_conserved_spinning_deflected_link():
     """No load, no damping, a spin of 2 rad/s and a deflected first mode: energy constant to 1e-6 over 10 s."""
     model = vdcgraph.load_robot(ROBOTS / "pivot_large_openloop.yaml").with_overrides(plant={"link_modes": 4})
@@ -345,6 +350,7 @@ def test_large_motion_with_vdc_controller_is_refused(tmp_path):
     assert "plant.model" in str(err.value) and "open_loop" in str(err.value) and ":" in str(err.value).split()[0]
 
 
+@pytest.mark.slow
 def test_external_loads_in_the_small_motion_limit_equal_the_linear_plant(tmp_path):
     """A tip force and moment (disturbances:) act on the large-motion plant as on the linear one."""
     text = (ROBOTS / "pivot_large_openloop.yaml").read_text().replace("amplitude: 2.637034926",
@@ -371,6 +377,7 @@ def test_torque_for_a_non_joint_is_a_located_error(tmp_path):
     assert "robot.yaml:19:5:" in msg and "controller.torques.link2" in msg and "elbow" in msg
 
 
+@pytest.mark.slow
 def test_csv_driver_on_a_joint_equals_the_sine_driver(tmp_path):
     """The same torque samples through the CSV driver and the sine driver give the same motion."""
     t = np.arange(301) * 1e-3

@@ -58,6 +58,7 @@ def _steady(model, T):
     return float(np.abs(e[-1])), float(np.ptp(e[int(0.8 * e.size):]))
 
 
+@pytest.mark.slow
 def test_integral_terms_remove_the_steady_tip_error(robot_variant):
     """A 1 mN tip force held on System I (robust law, holding the tip at 0): without k_fI, k_mI the tip
     settles at a constant error; with them the error decays at the integral mode's certified rate

@@ -27,6 +27,7 @@ def paper_run(request):
     return request.param, model, vdcgraph.simulate(model, duration=CASES[request.param][0])
 
 
+@pytest.mark.slow
 def test_tracks_rest_to_rest(paper_run):
     name, _, r = paper_run
     assert not r.diverged

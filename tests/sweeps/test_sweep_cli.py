@@ -5,6 +5,7 @@ from __future__ import annotations
 import json
 
 import pyarrow.parquet as pq
+import pytest
 
 from vdcgraph.cli import main
 
@@ -17,6 +18,7 @@ grid:
 """
 
 
+@pytest.mark.slow
 def test_sweep_writes_the_table_and_a_self_contained_report(tmp_path, capsys):
     (tmp_path / "s.yaml").write_text(SWEEP)
     out = tmp_path / "out"

@@ -57,6 +57,7 @@ def _same(a, b):
                 assert x[k] == y[k], (k, x[k], y[k])
 
 
+@pytest.mark.slow
 def test_workers_run_this_vdcgraph(client):
     # the workers are separate processes: they must import the code under test, with one BLAS thread
     files = client.run(lambda: (vdcgraph.__file__, os.environ.get("OPENBLAS_NUM_THREADS")))
@@ -64,6 +65,7 @@ def test_workers_run_this_vdcgraph(client):
     assert all(f == (vdcgraph.__file__, "1") for f in files.values())
 
 
+@pytest.mark.slow
 def test_two_workers_give_the_serial_certificates(client):
     sw = load_sweep_text(MAP, "map.yaml")
     table = vdcgraph.sweep(sw, client=client)
@@ -84,6 +86,7 @@ def test_two_workers_give_the_serial_certificates(client):
     _same(table, vdcgraph.sweep(sw, workers=0))
 
 
+@pytest.mark.slow
 def test_a_killed_worker_loses_no_point_and_duplicates_none():
     sw = load_sweep_text(SLOW, "slow.yaml")
     c, cluster = local_client(2)
@@ -117,6 +120,7 @@ def test_a_killed_worker_loses_no_point_and_duplicates_none():
     _same(table, reference)
 
 
+@pytest.mark.slow
 def test_interrupted_sweep_resumes_to_the_uninterrupted_table(client, tmp_path):
     sw = load_sweep_text(MAP, "map.yaml")
     full = vdcgraph.sweep(sw, client=client, out=tmp_path / "full")
@@ -182,6 +186,7 @@ def test_simulate_and_audit_columns_are_the_runs_numbers():
         assert r["audit_worst_check"] and r["error"] is None
 
 
+@pytest.mark.slow
 def test_cli_runs_on_an_existing_cluster_by_its_address(client, tmp_path, capsys):
     import pyarrow.parquet as pq
 

@@ -192,6 +192,21 @@ def test_blueprint_in_file(recording):
     assert containers  # a layout, not an automatic one-plot-per-scalar grid
 
 
+def test_a_run_without_snapshots_is_drawn_whole_by_default(tmp_path):
+    """log_run used to draw no required shape unless simulate(..., snapshot_every=K) had been used."""
+    import warnings
+
+    bare = vdcgraph.simulate(vdcgraph.load_robot("paper_system1"), duration=0.5)
+    assert not bare.snapshots
+    path = tmp_path / "default.rrd"
+    stream, finish = rerun_log.open_stream(save=str(path), name="default")
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        rerun_log.log_run(bare, stream)
+    finish()
+    assert "/robot/link/required" in {ch.entity_path for ch in _chunks(path)}
+
+
 def test_without_snapshots_says_so(run, tmp_path):
     import dataclasses
 
@@ -199,7 +214,7 @@ def test_without_snapshots_says_so(run, tmp_path):
     path = tmp_path / "bare.rrd"
     stream, finish = rerun_log.open_stream(save=str(path), name="bare")
     with pytest.warns(UserWarning, match="no snapshots"):
-        rerun_log.log_run(bare, stream)
+        rerun_log.log_run(bare, stream, rederive=False)
     finish()
     paths = {ch.entity_path for ch in _chunks(path)}
     assert "/robot/link/actual" in paths and "/robot/link/required" not in paths
@@ -408,7 +423,7 @@ def test_multilink_without_snapshots(multi, tmp_path):
     path = tmp_path / "bare.rrd"
     stream, finish = rerun_log.open_stream(save=str(path), name="bare")
     with pytest.warns(UserWarning, match="no snapshots"):
-        rerun_log.log_run(bare, stream)
+        rerun_log.log_run(bare, stream, rederive=False)
     finish()
     paths = {ch.entity_path for ch in _chunks(path)}
     links = [s.name for s in res.model.subsystems if s.type == "flexible_link"]

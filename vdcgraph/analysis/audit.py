@@ -35,12 +35,15 @@ import json
 import math
 from dataclasses import asdict, dataclass, field
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
 from vdcgraph.analysis.audit_graph import GraphFlows
 from vdcgraph.errors import ConfigError, Location
+
+if TYPE_CHECKING:
+    from vdcgraph.graph.model import Model
 
 __all__ = ["CAUSES", "NOISE_FLOOR", "TOLERANCES", "AuditReport", "Check", "audit", "audit_run_dir", "record"]
 
@@ -285,7 +288,7 @@ def _refined(model: Any) -> tuple[Any, str] | None:
     return dataclasses.replace(fine, **sections), f"N = {', '.join(str(2 * n) for n in N)} (was {', '.join(map(str, N))})"
 
 
-def audit(model: Any, duration: float | None = None, *, controller: Any = None, plant: Any = None,
+def audit(model: Model, duration: float | None = None, *, controller: Any = None, plant: Any = None,
           mesh_study: bool = True, result_flows: tuple[Any, GraphFlows] | None = None,
           progress: Any = None) -> AuditReport:
     """Simulate a robot and audit its power flows.
@@ -303,6 +306,13 @@ def audit(model: Any, duration: float | None = None, *, controller: Any = None, 
         residuals scale (a march's O(dx) halves).
     progress : callable, optional
         ``progress(k, n)`` after every audited block of the run.
+
+    Examples
+    --------
+    >>> import vdcgraph
+    >>> report = vdcgraph.audit(vdcgraph.load_robot("system1_robust"), 0.5, mesh_study=False)
+    >>> sorted({c.kind for c in report.checks})        # per cut, per subsystem, outer ports, sum of nu
+    ['budget', 'cut', 'global', 'outer']
     """
     if getattr(model, "disturbances", None):
         raise ConfigError("the audit takes the plant's motion from the commands alone and does not model external "

@@ -17,7 +17,7 @@ from __future__ import annotations
 import math
 import time
 from dataclasses import asdict, dataclass, field
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 import scipy.linalg
@@ -25,6 +25,9 @@ from numpy.typing import NDArray
 
 from vdcgraph.description.limits import MAX_CLOSED_LOOP_STATES
 from vdcgraph.errors import ConfigError
+
+if TYPE_CHECKING:
+    from vdcgraph.graph.model import Model
 
 __all__ = ["Eigenvalue", "StabilityReport", "closed_loop_matrix", "stability"]
 
@@ -183,7 +186,7 @@ def _structural(A: NDArray[np.float64], lam: NDArray[np.complex128], n_plant: in
     return set(cluster[: min(k, len(cluster))])
 
 
-def stability(model: Any, *, top: int = 8, n_flexible: int = 3, plant: Any = None,
+def stability(model: Model, *, top: int = 8, n_flexible: int = 3, plant: Any = None,
               controller: Any = None) -> StabilityReport:
     """Certify (or refute) the closed-loop stability of a robot, exactly.
 
@@ -203,6 +206,15 @@ def stability(model: Any, *, top: int = 8, n_flexible: int = 3, plant: Any = Non
     StabilityReport
         ``verdict`` is ``"stable"`` (spectral radius below 1 - 1e-9 once structural eigenvalues are set
         aside), ``"marginal"`` or ``"unstable"``.
+
+    Examples
+    --------
+    >>> import vdcgraph
+    >>> report = vdcgraph.stability(vdcgraph.load_robot("system1_robust"))
+    >>> report.verdict, round(report.spectral_radius, 7)
+    ('stable', 0.9999986)
+    >>> report.n_state, round(report.least_stable[0].growth_rate, 5)   # states; the slowest decay [1/s]
+    (124, -0.00141)
     """
     from vdcgraph import control
     from vdcgraph import plant as plant_mod

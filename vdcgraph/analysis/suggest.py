@@ -29,9 +29,13 @@ from __future__ import annotations
 import math
 from collections.abc import Callable
 from dataclasses import asdict, dataclass, field
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 from vdcgraph.errors import ConfigError
+
+if TYPE_CHECKING:
+    from vdcgraph.analysis.stability import StabilityReport
+    from vdcgraph.graph.model import Model
 
 __all__ = ["Candidate", "Suggestion", "advice", "suggest"]
 
@@ -100,8 +104,11 @@ class Suggestion:
 
 
 def _show(v: Any) -> str:
+    """A value as it is written in a robot file (``{type: filtered, order: 4, cutoff: 10}``)."""
     if isinstance(v, float):
         return f"{v:.4g}"
+    if isinstance(v, dict):
+        return "{" + ", ".join(f"{k}: {_show(x)}" for k, x in v.items()) + "}"
     return str(v)
 
 
@@ -146,7 +153,7 @@ def _bad(report: Any) -> list[Any]:
     return [e for e in report.least_stable if e.magnitude > 1 - 1e-9]
 
 
-def advice(model: Any, report: Any) -> list[str]:
+def advice(model: Model, report: StabilityReport) -> list[str]:
     """Readable advice for the unstable (or marginal) eigenvalues of ``report``: which knob, which way.
 
     Parameters
@@ -258,7 +265,7 @@ def _candidates(model: Any, report: Any, *, allow_zeta: bool) -> list[Candidate]
     return out
 
 
-def suggest(model: Any, report: Any = None, *, rounds: int = 3, allow_zeta: bool = True,
+def suggest(model: Model, report: StabilityReport | None = None, *, rounds: int = 3, allow_zeta: bool = True,
             progress: Callable[[str], None] | None = None) -> Suggestion:
     """Advice for an unstable robot and a certified change found by a small search.
 
@@ -290,8 +297,9 @@ def suggest(model: Any, report: Any = None, *, rounds: int = 3, allow_zeta: bool
     >>> s.verdict, s.changes
     ('stable', {'plant.zeta': 0.002})
     >>> m = vdcgraph.load_robot("system1_robust").with_overrides(plant={"zeta": 0.0})
-    >>> suggest(m, allow_zeta=False).changes       # the controller's own knobs only
-    {'base.k_fB': 2.5, 'base.k_mB': 1.25}
+    >>> s = suggest(m, allow_zeta=False)   # the controller's knobs alone: none suffices on an undamped plant
+    >>> s.verdict, s.spectral_radius < s.before
+    ('unstable', True)
     """
     from vdcgraph.analysis.stability import stability
     from vdcgraph.sweeps.spec import apply_overrides

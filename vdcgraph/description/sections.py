@@ -524,8 +524,9 @@ class PlantConfig:
         Flexible modes kept besides the rigid-body ones (modal truncation, docs/theory.md section 3), or
         ``"all"``. Default ``"all"``.
     zeta : float
-        Modal damping ratio of the flexible modes, >= 0. Default 0. No sampled controller is stable on a
-        perfectly undamped converged plant (docs/theory.md section 3b): real structures have some damping.
+        Modal damping ratio of the flexible modes, >= 0. Default 0.002, a lightly damped structure (real
+        ones have 0.001 to 0.1; a bolted steel frame about 0.01); no sampled controller is stable on a
+        perfectly undamped converged plant (docs/theory.md section 3b). Set it to your structure's.
     EI_scale : float
         Plant EI = EI_scale * the controller's EI, > 0. Default 1.
     rho_scale : float
@@ -549,7 +550,7 @@ class PlantConfig:
                                       doc="flexible modes kept")
     # Real structures have zeta of 0.001 to 0.1; beyond 10 a mode is overdamped past any meaning. The
     # scales stay within 1e6 either way so that a plant differs from its model, not from physics.
-    zeta: float = param("float", default=0.0, ge=0, le=10, doc="modal damping ratio")
+    zeta: float = param("float", default=0.002, ge=0, le=10, doc="modal damping ratio")
     EI_scale: float = param("float", default=1.0, gt=0, ge=1e-6, le=1e6, doc="plant EI / model EI")
     rho_scale: float = param("float", default=1.0, gt=0, ge=1e-6, le=1e6, doc="plant rho / model rho")
     model: str = param("str", default="small_motion", choices=PLANT_MODELS, doc="plant formulation")

@@ -50,6 +50,15 @@ def load_robot(path: str | Path, *, types: Mapping[str, Any] | None = None) -> M
     ConfigError
         For a missing or unreadable file and for every problem in it (all independent problems together,
         as a :class:`~vdcgraph.errors.ConfigErrors`).
+
+    Examples
+    --------
+    >>> import vdcgraph
+    >>> model = vdcgraph.load_robot("two_link_arm")    # a bundled robot by name, or a path
+    >>> [s.name for s in model.subsystems]
+    ['base', 'link1', 'joint', 'link2', 'tip']
+    >>> model.subsystem("link1").params.EI            # [N m^2]
+    500.0
     """
     p = resolve_robot_path(path)
     display = str(path) if Path(path).exists() else str(p)

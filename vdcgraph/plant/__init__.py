@@ -12,7 +12,7 @@ neutral math in ``vdcgraph.fem``. Usage follows the model/data split::
 from __future__ import annotations
 
 from dataclasses import dataclass
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 from numpy.typing import NDArray
@@ -21,6 +21,9 @@ from vdcgraph.fem.hermite import field_matrix
 from vdcgraph.plant.assembly import Assembly, LinkMesh, assemble
 from vdcgraph.plant.large_motion import LargeMotionPlant, build_large_motion_plant
 from vdcgraph.plant.modal import ZOH, Modes, modes, zoh
+
+if TYPE_CHECKING:
+    from vdcgraph.graph.model import Model
 
 __all__ = ["Plant", "LargeMotionPlant", "build_plant", "natural_frequencies", "Assembly", "LinkMesh"]
 
@@ -135,8 +138,28 @@ def _full_modes(asm: Assembly) -> Modes:
     return modes(asm.M, asm.K, asm.n_rigid)
 
 
-def natural_frequencies(model: Any) -> tuple[NDArray[np.float64], int]:
-    """All natural frequencies of the plant mesh [rad/s] and the number of rigid modes."""
+def natural_frequencies(model: Model) -> tuple[NDArray[np.float64], int]:
+    """All natural frequencies of the plant mesh [rad/s] and the number of rigid modes.
+
+    Parameters
+    ----------
+    model : vdcgraph.graph.Model
+        The compiled robot; its ``plant`` section gives the mesh (``flexible_modes`` is not applied).
+
+    Returns
+    -------
+    omega : ndarray
+        Natural frequencies [rad/s], ascending, the rigid-body modes (0) first.
+    n_rigid : int
+        How many of them are rigid-body modes.
+
+    Examples
+    --------
+    >>> import vdcgraph
+    >>> omega, n_rigid = vdcgraph.modes(vdcgraph.load_robot("paper_system1"))
+    >>> n_rigid, round(float(omega[2]) / (2 * 3.141592653589793), 2)   # first flexible mode [Hz]
+    (2, 36.31)
+    """
     m = _full_modes(assemble(model))
     return m.omega, m.n_rigid
 

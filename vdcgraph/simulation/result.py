@@ -62,7 +62,7 @@ COLUMNS: dict[str, tuple[str, str]] = {
 }
 
 SUMMARY_UNITS: dict[str, str] = {
-    "max_tip_error": "m", "final_tip_error": "m", "max_tip_angle": "rad", "max_tip_travel": "m",
+    "max_tip_error": "m", "final_tip_error": "m", "max_tip_angle": "rad",
     "dt": "s", "duration": "s", "diverged_at": "s", "wall_time": "s",
 }
 
@@ -93,6 +93,8 @@ def summary_unit(key: str) -> str:
     """Unit of a ``summary.json`` number (``peak_f_B`` is in the unit of ``f_B``); ``""`` if it has none."""
     if key in SUMMARY_UNITS:
         return SUMMARY_UNITS[key]
+    if key.startswith("max_") and key.endswith("_travel"):  # an end effector's excursion (large motion)
+        return "m"
     for prefix in ("peak_", "command_noise_rms_"):
         if key.startswith(prefix):
             return column_info(key[len(prefix):])[1]
@@ -162,8 +164,8 @@ class SimulationResult:
         >>> import vdcgraph
         >>> r = vdcgraph.simulate(vdcgraph.load_robot("paper_system1"), duration=0.01)
         >>> df = r.to_pandas()                       # doctest: +SKIP
-        >>> df["tip_error"].abs().max(), df.attrs["units"]["tip_error"]   # doctest: +SKIP
-        (..., 'm')
+        >>> df.attrs["units"]["tip_error"]           # doctest: +SKIP
+        'm'
         """
         try:
             import pandas as pd

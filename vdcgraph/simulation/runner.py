@@ -12,7 +12,7 @@ import time
 from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
@@ -22,6 +22,9 @@ from vdcgraph.description.limits import MAX_STEPS, steps
 from vdcgraph.errors import ConfigError
 from vdcgraph.plant.sensors import build_sensors
 from vdcgraph.simulation.result import SimulationResult
+
+if TYPE_CHECKING:
+    from vdcgraph.graph.model import Model
 
 __all__ = ["LiveRun", "simulate"]
 
@@ -34,7 +37,7 @@ _ENGINES = ("auto", "reference", "lifted", "structured")
 
 
 def simulate(
-    model: Any,
+    model: Model,
     duration: float | None = None,
     *,
     progress: Callable[[int, int], None] | None = None,
@@ -103,6 +106,15 @@ def simulate(
     ConfigError
         For a ``duration`` that is not finite and > 0 or makes more than
         :data:`~vdcgraph.description.limits.MAX_STEPS` steps.
+
+    Examples
+    --------
+    >>> import vdcgraph
+    >>> r = vdcgraph.simulate(vdcgraph.load_robot("system1_robust"), duration=1.0)
+    >>> r.summary["steps"], r.diverged                 # 1 s at dT = 1 ms
+    (1001, False)
+    >>> float(abs(r["tip_error"]).max()) < 1e-5        # [m]: the move has barely started
+    True
     """
     # Overflow on the way to a divergence is expected and caught by the loop's explicit finiteness test
     # (or, at the first step, by the initial state's); numpy's warnings would only print noise before the

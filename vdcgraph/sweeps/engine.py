@@ -83,6 +83,14 @@ def sweep(spec: str | os.PathLike[str] | Mapping[str, Any] | SweepSpec, client: 
     ------
     ConfigError
         For a wrong sweep file (located), or an ``out`` holding another sweep's points on ``resume``.
+
+    Examples
+    --------
+    >>> import vdcgraph
+    >>> table = vdcgraph.sweep({"schema_version": 1, "name": "doc", "robot": "system1_robust",
+    ...                         "grid": {"link.EI": {"values": [100, 500]}}}, workers=0)
+    >>> table.column("verdict").to_pylist()            # EI [N m^2]: too soft, Table 1's
+    ['unstable', 'stable']
     """
     if isinstance(spec, SweepSpec):
         sw = spec

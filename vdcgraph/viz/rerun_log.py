@@ -223,15 +223,15 @@ def _parameters_md(model: Any) -> str:
 
 
 def log_run(result: Any, stream: Any, *, rate_hz: float = DEFAULT_RATE_HZ,
-            deflection_scale: float | None = None) -> None:
+            deflection_scale: float | None = None, rederive: bool = True) -> None:
     """Log a finished run into a ``rerun.RecordingStream`` (see the module docstring for the layout).
 
     Parameters
     ----------
     result : vdcgraph.simulation.SimulationResult
-        Best with snapshots (``simulate(..., snapshot_every=snapshot_every(dt, rate_hz))``); without them
-        the actual shapes are the cubics through the measured ends and no required shape is drawn
-        (a warning and ``/model/notes`` say so).
+        A run of ``vdcgraph.simulate``. Without snapshots (``simulate(..., snapshot_every=K)``) the run is
+        computed again with them (``rederive``; the same run, checked sample by sample), so that the
+        actual and required shapes are exact.
     stream : rerun.RecordingStream
         Where to log; its sinks are the caller's business (:func:`open_stream` sets them up).
     rate_hz : float
@@ -239,6 +239,9 @@ def log_run(result: Any, stream: Any, *, rate_hz: float = DEFAULT_RATE_HZ,
     deflection_scale : float, optional
         Magnification of lateral deviations from the base frame; default: a round factor making the
         largest deflection about 10 % of the robot length.
+    rederive : bool
+        False: log a run without snapshots as it is: the actual shapes are the cubics through the
+        measured ends and no required shape is drawn (a warning and ``/model/notes`` say so).
 
     A large-motion run (``plant: {model: large_motion}``) is drawn in its true geometry instead
     (:mod:`vdcgraph.viz.large_motion_view`).
@@ -254,6 +257,8 @@ def log_run(result: Any, stream: Any, *, rate_hz: float = DEFAULT_RATE_HZ,
 
         log_large_motion_run(result, stream, rate_hz=rate_hz, deflection_scale=deflection_scale)
         return
+    if rederive and not result.snapshots:
+        result = _with_snapshots(result, rate_hz)
     frames = robot_frames(result, rate_hz)
     scale = float(deflection_scale) if deflection_scale else auto_deflection_scale(frames)
     if not (scale > 0 and math.isfinite(scale)):
@@ -262,6 +267,29 @@ def log_run(result: Any, stream: Any, *, rate_hz: float = DEFAULT_RATE_HZ,
     plots = _log_series(rr, np, stream, result, frames)
     _log_static(rr, stream, result, frames, scale, rate_hz)
     stream.send_blueprint(_blueprint(model, scale, bounds, plots), make_active=True, make_default=True)
+
+
+def _with_snapshots(result: Any, rate_hz: float) -> Any:
+    """The same run with snapshots at ``rate_hz``, computed again from its model, plant and controller
+    (deterministic: sensor noise is seeded); ``result`` itself when that run differs (a custom observer,
+    ideal sensors) or cannot be made."""
+    import dataclasses
+
+    import numpy as np
+
+    from vdcgraph.simulation import simulate
+
+    s = result.summary
+    if result.model is None or not result.t.size or s.get("interrupted"):
+        return result
+    try:
+        again = simulate(result.model, float(result.t[-1] - result.t[0]) or float(s["dt"]), plant=result.plant,
+                         controller=result.controller, snapshot_every=snapshot_every(float(s["dt"]), rate_hz))
+    except Exception:
+        return result
+    same = again.t.size == result.t.size and all(
+        np.array_equal(again.series[k], v, equal_nan=True) for k, v in result.series.items() if k in again.series)
+    return dataclasses.replace(result, snapshots=again.snapshots) if same else result
 
 
 def _time_columns(rr: Any, np: Any, t: Any, k: Any) -> list[Any]:
@@ -797,6 +825,18 @@ def _wait_listening(ports: list[int], proc: subprocess.Popen, timeout: float, lo
         time.sleep(0.05)
 
 
+def _server_preexec() -> None:  # pragma: no cover - runs in the child between fork and exec
+    import signal
+
+    os.setsid()
+    if sys.platform.startswith("linux"):
+        import contextlib
+        import ctypes
+
+        with contextlib.suppress(OSError, AttributeError):  # PR_SET_PDEATHSIG = 1: SIGTERM when vdcgraph dies
+            ctypes.CDLL(None, use_errno=True).prctl(1, signal.SIGTERM)
+
+
 def serve_local(*, grpc_port: int | None = 9876, web_port: int | None = 9090,
                 timeout: float = 20.0) -> tuple[subprocess.Popen, str, str, Any]:
     """Start ``rerun --serve-web`` bound to 127.0.0.1 only; returns (process, grpc_url, web_url, log file).
@@ -811,7 +851,11 @@ def serve_local(*, grpc_port: int | None = 9876, web_port: int | None = 9090,
     log = tempfile.NamedTemporaryFile(
         "w+", prefix="vdcgraph-rerun-", suffix=".log", delete=True)
     cmd = [_rerun_cli(), "--serve-web", "--bind", "127.0.0.1", "--port", str(g), "--web-viewer-port", str(w)]
-    proc = subprocess.Popen(cmd, stdin=subprocess.DEVNULL, stdout=log, stderr=subprocess.STDOUT)
+    # The server gets a session of its own: a terminal's Ctrl-C (SIGINT to the whole foreground group)
+    # reaches only us, and we stop the server after the stream has disconnected from it, so that no
+    # "transport error" lines are printed; on Linux it also dies with us if we are killed (no orphan).
+    proc = subprocess.Popen(cmd, stdin=subprocess.DEVNULL, stdout=log, stderr=subprocess.STDOUT,
+                            preexec_fn=_server_preexec if os.name == "posix" else None)
     try:
         _wait_listening([g, w], proc, timeout, log.name)
     except BaseException:
