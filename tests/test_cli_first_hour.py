@@ -102,6 +102,7 @@ def test_first_robot_suggestion_is_the_documented_one_and_certified():
 # ------------------------------------------------------------------------------------- --suggest
 
 
+@pytest.mark.slow
 def test_suggest_on_the_undamped_converged_paper_plant_names_dampers_march_and_damping(capsys):
     status = main(["stability", "paper_system1", "--plant-modes", "all", "--suggest", "--json"])
     doc = json.loads(capsys.readouterr().out)
@@ -125,6 +126,7 @@ def test_suggest_says_nothing_to_change_when_stable(capsys):
 # --------------------------------------------------------------------------------------- outputs
 
 
+@pytest.mark.slow
 def test_every_column_of_every_bundled_robot_has_a_meaning_and_a_unit_and_is_documented(tmp_path):
     doc = (DOCS / "outputs.md").read_text()
     for name, (meaning, unit) in COLUMNS.items():

@@ -60,7 +60,11 @@ def test_positional_is_FILE(name):
     assert p.format_usage().rstrip().endswith(("FILE", "FILE [FILE ...]", "FILE|RUN_DIR"))
 
 
-@pytest.mark.parametrize("name", list(COMMANDS))
+HEAVY = {"audit", "sweep"}  # a run each: in the full suite only
+ALL = [pytest.param(n, marks=pytest.mark.slow) if n in HEAVY else n for n in COMMANDS]
+
+
+@pytest.mark.parametrize("name", ALL)
 def test_json_and_quiet_everywhere(name, tmp_path, capsys):
     flags = {s for a in _parsers()[name]._actions for s in a.option_strings}
     assert {"--json", "--quiet", "-q"} <= flags or (name == "audit" and {"--json", "--quiet"} <= flags)
@@ -105,7 +109,7 @@ class _Terminal(io.StringIO):
 LONG = ("simulate", "stability", "sweep")  # (audit: the audit command's own, not checked here)
 
 
-@pytest.mark.parametrize("name", LONG)
+@pytest.mark.parametrize("name", [pytest.param(n, marks=pytest.mark.slow) if n in HEAVY else n for n in LONG])
 def test_progress_only_on_a_terminal_and_never_with_quiet(name, tmp_path, monkeypatch, capsys):
     argv = _quick_argv(name, tmp_path)
     force = ["--force"] if name in ("simulate", "sweep") else []

@@ -241,7 +241,7 @@ def _validate_args(p: argparse.ArgumentParser) -> None:
     configure=_validate_args,
 )
 def _validate(args: argparse.Namespace) -> int:
-    from vdcgraph.description import load_robot
+    from vdcgraph.graph.load import load_robot
 
     status = EXIT_OK
     rows: list[dict[str, Any]] = []
@@ -317,7 +317,7 @@ def _describe_args(p: argparse.ArgumentParser) -> None:
     configure=_describe_args,
 )
 def _describe(args: argparse.Namespace) -> int:
-    from vdcgraph.description import load_robot
+    from vdcgraph.graph.load import load_robot
 
     model = load_robot(args.file)
     if args.json:
@@ -626,8 +626,8 @@ def _simulate(args: argparse.Namespace) -> int:
     from pathlib import Path
 
     from vdcgraph import interrupts
-    from vdcgraph.description import load_robot
     from vdcgraph.files import prepare_out_dir
+    from vdcgraph.graph.load import load_robot
     from vdcgraph.simulation import simulate
 
     model = load_robot(args.file)
@@ -720,7 +720,7 @@ def _modes_args(p: argparse.ArgumentParser) -> None:
 def _modes(args: argparse.Namespace) -> int:
     import json
 
-    from vdcgraph.description import load_robot
+    from vdcgraph.graph.load import load_robot
     from vdcgraph.plant import natural_frequencies
 
     model = load_robot(args.file)
@@ -773,7 +773,7 @@ def _stability(args: argparse.Namespace) -> int:
     import json
 
     from vdcgraph.analysis.stability import stability
-    from vdcgraph.description import load_robot
+    from vdcgraph.graph.load import load_robot
 
     model = load_robot(args.file)
     changes: dict[str, dict[str, Any]] = {}

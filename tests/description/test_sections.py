@@ -31,7 +31,7 @@ def test_defaults_fill_every_section():
     # New robots default to the robust law (issue 4): series propagation, low-passed base dampers.
     assert m.controller.propagation == "series"
     assert m.controller.base_damper == FilteredDamper(order=4, cutoff=10.0) and m.controller.tip_lowpass is None
-    assert m.plant == PlantConfig(elements=20, flexible_modes="all", zeta=0.0, EI_scale=1.0, rho_scale=1.0)
+    assert m.plant == PlantConfig(elements=20, flexible_modes="all", zeta=0.002, EI_scale=1.0, rho_scale=1.0)
     assert m.sensors.noise.y0 == 0.0 and m.sensors.seed == 0
 
 

@@ -119,7 +119,7 @@ def test_with_overrides_revalidates():
     m2 = m.with_overrides(plant={"zeta": 0.01, "flexible_modes": 2}, simulation={"dt": 2e-3})
     assert (m2.plant.zeta, m2.plant.flexible_modes, m2.simulation.dt) == (0.01, 2, 2e-3)
     assert m2.plant.elements == m.plant.elements and m2.subsystems is m.subsystems
-    assert m.plant.zeta == 0.0  # the original is untouched
+    assert m.plant.zeta == 0.002  # the original is untouched (the default)
     m3 = m.with_overrides(controller={"type": "open_loop", "force": {"type": "constant", "value": 1.0}})
     assert m3.controller.type == "open_loop" and m3.controller.force.value == 1.0
     m4 = m.with_overrides(controller={"base_damper": {"type": "filtered"}})
