@@ -17,6 +17,7 @@ def test_all_bundled_robots_are_here():
             "rotary_arm", "spacecraft", "chain10"} <= set(NAMES)
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("name", NAMES)
 def test_validate_describe_modes(name, capsys):
     assert main(["validate", str(ROBOTS / f"{name}.yaml")]) == 0

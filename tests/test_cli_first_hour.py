@@ -69,6 +69,7 @@ def test_first_robot_payload_on_the_end_effector_is_refused_with_its_location():
     assert message in (DOCS / "first_robot.md").read_text()
 
 
+@pytest.mark.slow
 def test_first_robot_stable_version_certifies_and_tracks_as_the_page_says():
     final = vdcgraph.load_robot_text(_yaml_blocks("first_robot.md")[2], "arm3.yaml")
     report = stability(final)
@@ -118,6 +119,7 @@ def test_suggest_on_the_undamped_converged_paper_plant_names_dampers_march_and_d
     assert stability(apply_overrides(m, s["changes"])).spectral_radius == pytest.approx(s["spectral_radius"], rel=1e-12)
 
 
+@pytest.mark.slow
 def test_suggest_says_nothing_to_change_when_stable(capsys):
     assert main(["stability", "system1_robust", "--suggest"]) == 0
     assert "nothing to change" in capsys.readouterr().out

@@ -46,6 +46,7 @@ def _quick_argv(name: str, tmp_path) -> list[str]:
         "stability": ["stability", "system1_robust"],
         "audit": ["audit", "system1_robust", "--duration", "0.05", "--no-mesh-study", "--out", str(tmp_path / "a")],
         "sweep": ["sweep", str(tmp_path / "s.yaml"), "--workers", "0", "--no-report", "--out", str(tmp_path / "sw")],
+        "tune": ["tune", "system1_damped", "--evals", "2", "--out", str(tmp_path / "tune")],
     }[name]
 
 
@@ -60,7 +61,7 @@ def test_positional_is_FILE(name):
     assert p.format_usage().rstrip().endswith(("FILE", "FILE [FILE ...]", "FILE|RUN_DIR"))
 
 
-HEAVY = {"audit", "sweep"}  # a run each: in the full suite only
+HEAVY = {"audit", "sweep", "tune", "stability"}  # a run each: in the full suite only
 ALL = [pytest.param(n, marks=pytest.mark.slow) if n in HEAVY else n for n in COMMANDS]
 
 

@@ -10,6 +10,7 @@ from __future__ import annotations
 import ast
 
 import networkx as nx
+import pytest
 
 from tests.conftest import ROOT
 
@@ -59,6 +60,7 @@ def _graph() -> tuple[nx.DiGraph, dict[tuple[str, str], list[str]]]:
     return g, where
 
 
+@pytest.mark.slow
 def test_function_level_imports_are_seen():
     _, where = _graph()  # graph.model's type_info imports the registry inside a method
     assert ("graph", "subsystems") in where

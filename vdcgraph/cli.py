@@ -830,11 +830,13 @@ def _stability(args: argparse.Namespace) -> int:
 
 
 def _tune_args(p: argparse.ArgumentParser) -> None:
-    p.add_argument("robot", help=ROBOT_HELP)
+    _robot_arg(p)
     p.add_argument("--out", metavar="DIR", help="where to write the tuned file and the report (default runs/<robot>/tune)")
-    p.add_argument("--evals", type=int, default=300, metavar="N", help="optimizer evaluations (default 300)")
-    p.add_argument("--mode2-weight", type=float, default=1.0, metavar="W",
+    p.add_argument("--evals", type=_Bounded(int, 1, 100_000), default=300, metavar="N",
+                   help="optimizer evaluations (default 300)")
+    p.add_argument("--mode2-weight", type=_Bounded(float, 0, 1e6), default=1.0, metavar="W",
                    help="weight of mode 2's worst damping in the objective (default 1; 0: mode 1 only)")
+    _output_args(p, "print tune.json (the tuned paths, the certificates before and after) on stdout")
 
 
 @command("tune", help="tune the damping paths for the worst member of the plant set (docs/damping.md)",
@@ -844,9 +846,23 @@ def _tune_args(p: argparse.ArgumentParser) -> None:
                      "Exit status: 0 requirements met, 1 not met, 2 bad input.",
          configure=_tune_args)
 def _tune(args: argparse.Namespace) -> int:
+    import contextlib
+    import io
+    from pathlib import Path
+
     from vdcgraph.analysis.tune import tune_command
 
-    return tune_command(args)
+    args.robot = args.file  # (tune_command's name for the positional)
+    if not (args.json or args.quiet):
+        return tune_command(args)
+    with contextlib.redirect_stdout(io.StringIO()):
+        status = tune_command(args)
+    if args.json:
+        from vdcgraph.graph.load import load_robot
+
+        out = Path(args.out) if args.out else Path("runs") / load_robot(args.file).name / "tune"
+        print((out / "tune.json").read_text(encoding="utf-8").rstrip())
+    return status
 
 
 # ------------------------------------------------------------------------------------------------ audit

@@ -57,6 +57,7 @@ def test_joint_identity_of_issue_5_to_1e10(two_link):
     assert c.verdict == "pass" and c.value <= 1e-10
 
 
+@pytest.mark.slow
 def test_two_link_cuts_budgets_and_verdicts(two_link):
     r = two_link[3]
     assert r.exit_code == 0

@@ -47,6 +47,7 @@ def test_peak_commands_are_rigid_body_inertia(robust_run):
     assert r.summary["peak_m_B"] == pytest.approx(f_rigid * link.length / 2, rel=0.05)
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("name", sorted(ROBUST))
 @pytest.mark.parametrize("variation", sorted(VARIATIONS))
 def test_stable_under_plant_and_period_changes(name, variation):

@@ -17,6 +17,7 @@ def _converged(name: str):
     return vdcgraph.load_robot(name).with_overrides(plant={"flexible_modes": "all"})
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("name, radius, freq", [("paper_system1", 1.61, 500.0), ("paper_system2", 1.12, 403.0)])
 def test_paper_law_unstable_on_converged_plant(name, radius, freq):
     """The printed law with Table 1's eight gains on the converged undamped plant: radius about 1.61 at
@@ -28,6 +29,7 @@ def test_paper_law_unstable_on_converged_plant(name, radius, freq):
     assert report.least_stable[0].where.startswith("plant mode")
 
 
+@pytest.mark.slow
 def test_robust_law_slowest_eigenvalue_is_the_integral_mode():
     """The robust law with Table 1 (System I): stable, and its slowest eigenvalue (growth about -1.4e-3 /s)
     belongs to the integral terms of (49)-(50): without k_fI and k_mI it is gone."""
@@ -56,6 +58,7 @@ def test_paper_law_stable_on_truncated_plant(name):
     assert all(abs(e.magnitude - 1.0) < 1e-6 for e in report.structural)
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("name", ["paper_system1", "paper_system2"])
 def test_predicted_growth_matches_simulation(name):
     """An unstable loop diverges in simulate at the certified rate (within 20 %)."""

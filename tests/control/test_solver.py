@@ -127,6 +127,7 @@ simulation: {dt: 1e-3, duration: 10}
 """
 
 
+@pytest.mark.slow
 def test_clamped_base_releases_tip_slope_and_joint_angle():
     """A clamped first link: the required base position and slope stay zero, the joint moves the arm."""
     from vdcgraph.graph.load import load_robot_text
@@ -158,6 +159,7 @@ simulation: {dt: 1e-3, duration: 8}
 """
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("actuated", [False, True])
 def test_payload_mid_arm_carries_its_own_inertia_when_actuated(actuated):
     """A 1 kg payload between two links: unactuated, the base pushes links and payload (2.425 kg);

@@ -270,6 +270,7 @@ def test_orientation_minus_one_mirrors_a_link():
 # --------------------------------------------------------------------------------------------- scale
 
 
+@pytest.mark.slow
 def test_chain10_assembles_and_locks_into_one_link():
     # (its assembly time is a benchmark's business: benchmarks/bench_simulation.py, not a timed test)
     model = vdcgraph.load_robot("chain10")

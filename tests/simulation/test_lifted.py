@@ -29,6 +29,7 @@ def _rel(a, b) -> float:
                for k in a.series)
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("name", SMALL_MOTION)
 def test_lifted_agrees_with_the_reference_loop_to_round_off(name):
     model = vdcgraph.load_robot(ROBOTS / f"{name}.yaml")
@@ -46,6 +47,7 @@ def test_lifted_agrees_with_the_reference_loop_to_round_off(name):
     assert d < 1e-4
 
 
+@pytest.mark.slow
 def test_noise_loads_and_snapshots(robot_variant):
     """Pregenerated noise (same stream), an external load and snapshots of (x_k, s_(k+1)) as the loop has them."""
     push = ("\ndisturbances:\n  push:\n    port: tip.B\n"
@@ -62,6 +64,7 @@ def test_noise_loads_and_snapshots(robot_variant):
         assert (np.abs(a.snapshots[key] - b.snapshots[key]) / scale).max() < 1e-7
 
 
+@pytest.mark.slow
 def test_divergence_is_the_reference_loops(robot_variant):
     """A diverging run trips the guard and is run again by the reference loop: the same stop, the same data."""
     model = robot_variant("paper_system1.yaml", {"flexible_modes: 3": "flexible_modes: all"})

@@ -36,6 +36,7 @@ def test_tracks_rest_to_rest(paper_run):
     assert abs(r["ypl"][-1]) < 1e-5
 
 
+@pytest.mark.slow
 def test_commands_equal_rigid_body_inertia(paper_run):
     _, model, r = paper_run
     link = model.of_type("flexible_link")[0].params

@@ -134,6 +134,7 @@ def _flows_against_the_audit(path: Path, model, duration: float) -> dict[str, fl
     return out
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize(("engine", "rel"), [("reference", 1e-9), ("auto", 1e-6)])
 def test_graph_robot_cut_flows_and_nu_equal_the_audit(tmp_path, engine, rel):
     """The same samples give the audit's flows to round-off (1e-9 of the power scale). The audit runs the
@@ -193,6 +194,7 @@ def test_large_motion_run_is_streamed(tmp_path):
     assert _static(path, "/robot", "plant_model") == "large_motion"
 
 
+@pytest.mark.slow
 def test_plain_simulate_imports_no_rerun():
     code = ("import sys, vdcgraph; m = vdcgraph.load_robot('paper_system1'); "
             "vdcgraph.simulate(m, duration=0.05); vdcgraph.simulate(m, duration=0.05, realtime=50.0); "
@@ -251,6 +253,7 @@ def _max_step(path: Path, entity: str) -> int:
     return best
 
 
+@pytest.mark.slow
 def test_connect_streams_to_a_grpc_sink_while_the_run_goes(tmp_path):
     from vdcgraph.viz.rerun_log import _rerun_cli
 
@@ -311,6 +314,7 @@ def interrupted(tmp_path_factory):
     return run.returncode, err, rrd, out
 
 
+@pytest.mark.slow
 def test_sigint_half_way_leaves_a_valid_recording(interrupted):
     from rerun.chunk import RrdReader
 
