@@ -107,7 +107,7 @@ class _Terminal(io.StringIO):
         return True
 
 
-LONG = ("simulate", "stability", "sweep")  # (audit: the audit command's own, not checked here)
+LONG = ("simulate", "stability", "sweep", "audit", "tune")
 
 
 @pytest.mark.parametrize("name", [pytest.param(n, marks=pytest.mark.slow) if n in HEAVY else n for n in LONG])

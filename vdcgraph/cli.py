@@ -853,10 +853,16 @@ def _tune(args: argparse.Namespace) -> int:
     from vdcgraph.analysis.tune import tune_command
 
     args.robot = args.file  # (tune_command's name for the positional)
-    if not (args.json or args.quiet):
-        return tune_command(args)
-    with contextlib.redirect_stdout(io.StringIO()):
-        status = tune_command(args)
+    phase = _Phases(_progress_stream(args), "tune")
+    args.progress = lambda k, n: phase(f"{k} of about {n} evaluations")
+    try:
+        phase(f"tuning the damping paths ({args.evals} evaluations)")
+        if not (args.json or args.quiet):
+            return tune_command(args)
+        with contextlib.redirect_stdout(io.StringIO()):
+            status = tune_command(args)
+    finally:
+        phase.close()
     if args.json:
         from vdcgraph.graph.load import load_robot
 

@@ -385,7 +385,7 @@ def tune_command(args: Any) -> int:
                           "tune (their types, channels and a starting point; docs/damping.md)")
     out = Path(args.out) if args.out else Path("runs") / model.name / "tune"
     prepare_out_dir(out, "--out")
-    res = tune(model, max_evals=args.evals, mode2_weight=args.mode2_weight)
+    res = tune(model, max_evals=args.evals, mode2_weight=args.mode2_weight, progress=getattr(args, "progress", None))
     write_report(res, model, out)
     print(f"{model.name}: worst-case mode-1 damping {res.untuned.mode_minimum(0):.4g} (untuned) -> "
           f"{res.after.mode_minimum(0):.4g} over {len(res.after.members)} plants, {res.after.verdict}; "
