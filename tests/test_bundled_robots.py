@@ -17,6 +17,7 @@ def test_all_bundled_robots_are_here():
             "rotary_arm", "spacecraft", "chain10"} <= set(NAMES)
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("name", NAMES)
 def test_validate_describe_modes(name, capsys):
     assert main(["validate", str(ROBOTS / f"{name}.yaml")]) == 0
@@ -34,6 +35,7 @@ def test_open_loop_robots_simulate(name):
     assert not r.diverged
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("name", [n for n in NAMES if n not in OPEN_LOOP])
 def test_certified_stable_and_simulates(name):
     model = vdcgraph.load_robot(name)

@@ -14,7 +14,6 @@ import json
 
 import numpy as np
 import pytest
-
 from threadpoolctl import threadpool_limits
 
 import vdcgraph
@@ -41,6 +40,7 @@ def _one_ulp_sensitivity(model, duration: float) -> float:
                for k in base.series)
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("name", sorted(REFERENCE))
 def test_same_results_as_before_one_path(name):
     ref = REFERENCE[name]

@@ -5,6 +5,7 @@ from __future__ import annotations
 import json
 
 import pyarrow.parquet as pq
+import pytest
 
 from vdcgraph.cli import main
 
@@ -17,6 +18,7 @@ grid:
 """
 
 
+@pytest.mark.slow
 def test_sweep_writes_the_table_and_a_self_contained_report(tmp_path, capsys):
     (tmp_path / "s.yaml").write_text(SWEEP)
     out = tmp_path / "out"
@@ -57,7 +59,7 @@ def test_bad_input_is_one_located_line_and_exit_2(tmp_path, capsys):
     assert "Traceback" not in err and len(err.strip().splitlines()) == 1
     assert not (tmp_path / "o").exists()
     assert main(["sweep", str(tmp_path / "s.yaml"), "--workers", "-1"]) == 2
-    assert "--workers must be >= 0 (got -1)" in capsys.readouterr().err
+    assert "argument --workers: expected a whole number in [0, 256] (got -1)" in capsys.readouterr().err
     assert main(["sweep", "no_such_sweep"]) == 2
     assert "no bundled sweep of that name" in capsys.readouterr().err
 

@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 import _thread
-import argparse
 import subprocess
 import sys
 import threading
@@ -75,10 +74,9 @@ def _static(path, entity, component):
 
 
 def test_import_is_light():
-    code = ("import sys, argparse, vdcgraph, vdcgraph.viz, vdcgraph.viz.rerun_log as r; "
-            "p = argparse.ArgumentParser(); r.add_arguments(p); a = p.parse_args([]); "
-            "assert r.from_args(a, None) is False and r.snapshot_every_for_args(a, 1e-3) is None; "
-            "assert 'rerun' not in sys.modules, 'rerun imported'")
+    code = ("import sys, vdcgraph, vdcgraph.viz, vdcgraph.viz.rerun_log as r, vdcgraph.cli as c; "
+            "c.main(['simulate', '--help']); "
+            "assert 'rerun' not in sys.modules, 'rerun imported'; assert 'argparse' not in r.__dict__")
     subprocess.run([sys.executable, "-c", code], check=True)
 
 
@@ -194,6 +192,21 @@ def test_blueprint_in_file(recording):
     assert containers  # a layout, not an automatic one-plot-per-scalar grid
 
 
+def test_a_run_without_snapshots_is_drawn_whole_by_default(tmp_path):
+    """log_run used to draw no required shape unless simulate(..., snapshot_every=K) had been used."""
+    import warnings
+
+    bare = vdcgraph.simulate(vdcgraph.load_robot("paper_system1"), duration=0.5)
+    assert not bare.snapshots
+    path = tmp_path / "default.rrd"
+    stream, finish = rerun_log.open_stream(save=str(path), name="default")
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        rerun_log.log_run(bare, stream)
+    finish()
+    assert "/robot/link/required" in {ch.entity_path for ch in _chunks(path)}
+
+
 def test_without_snapshots_says_so(run, tmp_path):
     import dataclasses
 
@@ -201,24 +214,23 @@ def test_without_snapshots_says_so(run, tmp_path):
     path = tmp_path / "bare.rrd"
     stream, finish = rerun_log.open_stream(save=str(path), name="bare")
     with pytest.warns(UserWarning, match="no snapshots"):
-        rerun_log.log_run(bare, stream)
+        rerun_log.log_run(bare, stream, rederive=False)
     finish()
     paths = {ch.entity_path for ch in _chunks(path)}
     assert "/robot/link/actual" in paths and "/robot/link/required" not in paths
     assert "no snapshots" in _static(path, "/model/notes", "TextDocument:text")
 
 
-def test_from_args_saves(run, tmp_path):
-    p = argparse.ArgumentParser()
-    rerun_log.add_arguments(p)
+def test_log_finished_saves(run, tmp_path, capsys):
+    from vdcgraph.cli import main
+
     out = tmp_path / "cli.rrd"
-    args = p.parse_args(["--rerun", str(out), "--rerun-rate", "30"])
-    assert rerun_log.snapshot_every_for_args(args, run.model.simulation.dt) == 33
-    assert rerun_log.from_args(args, run) is True
+    assert rerun_log.snapshot_every(run.model.simulation.dt, 30) == 33
+    rerun_log.log_finished(run, save=str(out), rate_hz=30)
     step, _ = _temporal(out, "/robot/link/actual", "LineStrips2D:strips")
     assert 0 < np.median(np.diff(step)) <= 34  # 60 Hz snapshots decimated to about 30 Hz
-    with pytest.raises(SystemExit):
-        p.parse_args(["--rerun-rate", "0"])
+    assert main(["simulate", "paper_system1", "--rerun-rate", "0"]) == 2  # the flags live in the cli
+    assert "argument --rerun-rate: expected a number in (0, 10000] Hz (got 0)" in capsys.readouterr().err
 
 
 def _listening(port):
@@ -411,7 +423,7 @@ def test_multilink_without_snapshots(multi, tmp_path):
     path = tmp_path / "bare.rrd"
     stream, finish = rerun_log.open_stream(save=str(path), name="bare")
     with pytest.warns(UserWarning, match="no snapshots"):
-        rerun_log.log_run(bare, stream)
+        rerun_log.log_run(bare, stream, rederive=False)
     finish()
     paths = {ch.entity_path for ch in _chunks(path)}
     links = [s.name for s in res.model.subsystems if s.type == "flexible_link"]
