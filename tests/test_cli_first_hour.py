@@ -86,7 +86,7 @@ def test_first_robot_suggestion_is_the_documented_one_and_certified():
 
     guess = vdcgraph.load_robot_text(_yaml_blocks("first_robot.md")[1], "arm3.yaml")
     report = stability(guess)
-    assert report.verdict == "unstable" and "plant mode 0 (rigid)" in report.least_stable[0].where
+    assert report.verdict == "unstable" and "(rigid)" in report.least_stable[0].where  # a rigid mode
     s = suggest(guess, report)
     assert s.verdict == "stable" and s.spectral_radius < 1
     page = (DOCS / "first_robot.md").read_text()

@@ -17,6 +17,23 @@ __all__ = ["COLUMNS", "SUMMARY_UNITS", "SimulationResult", "column_dictionary", 
 # docs/outputs.md lists the same table; ``save`` writes the rows of a run next to its timeseries.csv.
 COLUMNS: dict[str, tuple[str, str]] = {
     "t": ("time of the control step", "s"),
+    # the large-motion chain law (vdcgraph/control/large_chain.py), in the desired (reference) frames
+    "tip_Z": ("tip's measured lateral position Z(l) in the last link's reference frame (large-motion chain law)", "m"),
+    "tip_Zp": ("tip's measured angle Z'(l) to the last link's reference frame (large-motion chain law)", "rad"),
+    "theta_r": ("hub's required angle: desired plus the required field's base slope (large-motion chain law)", "rad"),
+    "omega_r": ("hub's required angular velocity (large-motion chain law)", "rad/s"),
+    # per inner cut of the chain law (cut<i>.A: link i's tip side, cut<i>.B: link i+1's base side), in that
+    # side's reference frame; V relative to the reference motion (docs/theory.md section 6b)
+    "V_r_x": ("cut side's required axial velocity", "m/s"),
+    "V_r_y": ("cut side's required lateral velocity", "m/s"),
+    "V_r_w": ("cut side's required angular velocity relative to its frame", "rad/s"),
+    "V_x": ("cut side's measured axial velocity", "m/s"),
+    "V_y": ("cut side's measured lateral velocity", "m/s"),
+    "V_w": ("cut side's measured angular velocity relative to its frame", "rad/s"),
+    "F_r_x": ("cut side's required axial force N", "N"),
+    "F_r_y": ("cut side's required shear force f", "N"),
+    "F_r_w": ("cut side's required bending moment m", "N m"),
+    "U": ("angle between the cut's two reference frames (the joint's desired angle)", "rad"),
     # measured by the plant (a link's in its local frame; with large_motion its body frame)
     "y0": ("lateral displacement y(0) at the link's base end", "m"),
     "yp0": ("slope y'(0) at the link's base end", "rad"),

@@ -738,9 +738,9 @@ class RerunSession:
         try:
             self._flush()
             if self.process is not None and wait:
-                print(f"Serving the recording at {self.web_url} until Ctrl-C", file=self._out or sys.stdout,
-                      flush=True)
-                try:
+                try:  # (the print inside: a Ctrl-C right after the line is seen ends serving like any other)
+                    print(f"Serving the recording at {self.web_url} until Ctrl-C", file=self._out or sys.stdout,
+                          flush=True)
                     while self.process.poll() is None:
                         time.sleep(0.2)
                 except KeyboardInterrupt:
