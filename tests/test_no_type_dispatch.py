@@ -16,12 +16,12 @@ LAW_KINDS = {"link", "joint", "body", "ee", "weld"}
 # Owned by issue 14/15/16 work in progress (the large-motion formulation, the audit rewrite) or by a helper
 # working on that file now; each goes when its owner moves it to the types' hooks.
 EXEMPT = {
-    "plant/large_motion.py": "owned by issue 14/15/16 work in progress (large-motion plant)",
-    "control/large_motion.py": "owned by issue 14/15/16 work in progress (large-motion law)",
-    "control/baseline.py": "owned by issue 14/15/16 work in progress (large-motion baselines)",
-    "viz/large_motion_view.py": "owned by issue 14/15/16 work in progress (large-motion viewer)",
-    "analysis/": "owned by issue 14/15/16 work in progress (another helper rewrites the audit)",
-    "simulation/runner.py": "of_type('end_effector') in the summary: owned by the step-loop speed helper now",
+    "plant/large_motion.py": "large-motion plant: per-type coordinates and drawing still chosen by name (open, issue 11)",
+    "control/large_motion.py": "large-motion law: finds its link by type name (open, issue 11)",
+    "control/baseline.py": "rigid computed torque: finds links by type name (open, issue 11)",
+    "viz/large_motion_view.py": "large-motion view: a table of type names to glyphs (open, issue 11)",
+    "analysis/": "the audit: its joint and budget views dispatch on type names (open, issue 11/16)",
+    "simulation/runner.py": "of_type('end_effector') in the summary (open, issue 11)",
 }
 
 

@@ -341,6 +341,7 @@ def _blend_c7(t, start, duration, order):
     return out
 
 
+@pytest.mark.slow
 def test_chain10_base_cut_residual_is_the_trajectory_corners(monkeypatch):
     """chain10 (series K = 2, a septic move of 5 s): the base cut and link 1's budget are beyond their pass
     tolerance only through the intervals where the move starts and ends (the septic is C^3, the series field takes

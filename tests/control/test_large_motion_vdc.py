@@ -153,6 +153,7 @@ def test_two_links_track_the_joint_move(two_link_run):
     assert 1.0 < r.summary["peak_m_B"] < 1.3  # measured 1.161 N m (rigid arm: 1.160 N m)
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("plant", ["EI_scale: 0.8", "EI_scale: 1.25"])
 def test_two_links_robust_to_the_stiffness(robot_variant, plant):
     model = robot_variant("two_link_large.yaml", {"zeta: 0.002": f"zeta: 0.002\n  {plant}"})

@@ -88,6 +88,7 @@ def test_bad_paths_are_refused_located(old, new, line, words):
         assert w in msg, msg
 
 
+@pytest.mark.slow
 def test_two_links_follow_the_line():
     """robots/two_link_large_path.yaml: the tip on a 0.5 m straight line in 3 s after a 1 s approach."""
     model = vdcgraph.load_robot("two_link_large_path")
@@ -141,6 +142,7 @@ def _three_links(task: str | None = None) -> str:
     return text
 
 
+@pytest.mark.slow
 def test_three_links_follow_a_line_with_the_tip_angle():
     """The chain law is general: three links, the tip along a 0.5 m line while turning by 0.7 rad."""
     model = vdcgraph.load_robot_text(_three_links(), "three.yaml")
