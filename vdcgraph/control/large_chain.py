@@ -53,7 +53,7 @@ from numpy.typing import NDArray
 from vdcgraph.control.blocks import Blocks
 from vdcgraph.control.jet import jet_filter
 from vdcgraph.control.series import series_jet_transfer
-from vdcgraph.control.solver import _cascade, _damper
+from vdcgraph.control.solver import _cascade, _damper, tip_integrals
 from vdcgraph.control.trajectory import trajectory_jet
 from vdcgraph.subsystems.end_effector import required_tip_wrench
 
@@ -335,12 +335,7 @@ class ChainLargeVDC:
         fb_m = self.tip.lambda_m * (0.0 - lifted[1])
         vr_l, wr_l = fb_f, fb_m
         et_f, et_m = vr_l - vd[0], wr_l - vd[1]
-        int_f = int_m = 0.0
-        wi = B["tip_wrench_int"]
-        if wi.stop > wi.start:
-            s[wi.start] += dT * et_f
-            s[wi.start + 1] += dT * et_m
-            int_f, int_m = s[wi.start], s[wi.start + 1]
+        int_f, int_m = tip_integrals(s, B["tip_wrench_int"], dT, et_f, et_m)
         f_Tr, m_Tr = required_tip_wrench(self.tip, et_f, et_m, int_f, int_m)
         ti, ji = B["tip_int"].start, B["joint_int"].start
         s[ti] += dT * fb_f

@@ -277,12 +277,7 @@ class GraphVDC:
         fb_m = self.tip.lambda_m * (0.0 - meas[tip.meas[3]])
         vr_l, wr_l = ref[1] + fb_f, fb_m
         et_f, et_m = vr_l - vd[tip.meas[2]], wr_l - vd[tip.meas[3]]
-        int_f = int_m = 0.0
-        wi = B["tip_wrench_int"]
-        if wi.stop > wi.start:
-            s[wi.start] += dT * et_f
-            s[wi.start + 1] += dT * et_m
-            int_f, int_m = s[wi.start], s[wi.start + 1]
+        int_f, int_m = tip_integrals(s, B["tip_wrench_int"], dT, et_f, et_m)
         f_Tr, m_Tr = self.tip_law(self.tip, et_f, et_m, int_f, int_m)
         # Joint task: qd_r = qd_d + lambda_q (q_d - q).
         qd_r = [ref[j.ref][1] + j.lambda_q * (ref[j.ref][0] - meas[j.meas[0]]) for j in self.joints]
@@ -591,6 +586,33 @@ class GraphVDC:
                 q0[self._released_joint][i - J] = 1.0
             S[:, i] = self._constraint(self._propagate(s, loc, q0)[0])
         return np.linalg.inv(S)
+
+
+
+def tip_integrals(s: NDArray[np.float64], where: slice, dT: float, e_f: float, e_m: float) -> tuple[float, float]:
+    """The integrals of (49)-(50), I_k = I_(k-1) + dT e_k, kept in the controller state ``s[where]``.
+
+    Parameters
+    ----------
+    s : ndarray
+        Controller state, updated in place.
+    where : slice
+        The two integrals' entries (empty when k_fI = k_mI = 0: no integral state, both 0).
+    dT : float
+        Control period [s].
+    e_f, e_m : float
+        Tip velocity errors at this sample [m/s, rad/s].
+
+    Returns
+    -------
+    int_f, int_m : float
+        The integrals up to and including this sample [m, rad].
+    """
+    if where.stop <= where.start:
+        return 0.0, 0.0
+    s[where.start] += dT * e_f
+    s[where.start + 1] += dT * e_m
+    return float(s[where.start]), float(s[where.start + 1])
 
 
 def _cascade(s: NDArray[np.float64], blk: slice, a: float | None, e: float) -> float:
