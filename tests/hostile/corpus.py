@@ -547,9 +547,10 @@ def cases() -> list[Case]:
     add(Case("out.sigterm_rerun_serve", "out", [*sim[:2], "--out", "o", "--rerun-serve"], {"r.yaml": minimal()},
              expect=(143,), out="o", signal_after=("stdout:Serving the recording", signal.SIGTERM),
              check=saved_run("o"), slow=True, timeout=90))
-    add(Case("out.two_runs_one_out", "out", [*sim, "--out", "o"], {"r.yaml": minimal()}, expect=(0,),
+    # --force: without it the later of two runs into one folder may (rightly) refuse to overwrite the first.
+    add(Case("out.two_runs_one_out", "out", [*sim, "--out", "o", "--force"], {"r.yaml": minimal()}, expect=(0,),
              out="o", parallel=2, check=saved_run("o")))
-    add(Case("out.four_runs_one_out", "out", [*sim, "--out", "o"],
+    add(Case("out.four_runs_one_out", "out", [*sim, "--out", "o", "--force"],
              {"r.yaml": minimal(rest="simulation: {dt: 1e-3, duration: 20}")}, expect=(0,), out="o", parallel=4,
              check=saved_run("o"), timeout=120))
 
