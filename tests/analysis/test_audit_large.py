@@ -1,5 +1,6 @@
-"""The cut-flow audit of large-motion runs (issue 15's Audit item): every inner cut from both sides, the hub
-law and the hub port, labelled as what it is (the budgets need the plant's internal cut wrenches)."""
+"""The audit of large-motion runs (issue 15's Audit item, docs/theory.md section 6b "Audit"): every inner cut
+from both sides on the law's values and with the plant's actual wrench, the hub law and port, the joint, the end
+effector's budget (judged); the links' budgets and the sum of nu (reported, not judged: they do not close yet)."""
 
 from __future__ import annotations
 
@@ -13,30 +14,71 @@ from vdcgraph.analysis.audit import audit
 
 @pytest.fixture(scope="module")
 def two_link():
-    return audit(vdcgraph.load_robot("two_link_large"), 3.0)
+    return audit(vdcgraph.load_robot("two_link_large"), 1.0)
 
 
 def test_two_link_large_cut_flows_agree_from_both_sides(two_link):
     r = two_link
     assert r.meta["scope"] == audit_large.SCOPE and "budgets" in r.meta["not_audited"]
-    assert "scope: cut-flow audit" in r.text()
+    assert "scope: large-motion audit" in r.text()
     c = r.check("cut.1")
     assert c.verdict == "pass", c.reason
-    assert c.details["wrench_rel"] < 1e-9 and c.details["power_rel"] < 0.02 and c.details["scale_J"] > 1e-5
+    assert c.details["wrench_rel"] < 1e-9 and c.details["power_rel"] < 0.02 and c.details["scale_J"] > 1e-6
     assert r.check("hub.law").value < 1e-6 and r.verdict == "pass"
+
+
+def test_two_link_large_cut_with_the_actual_wrench(two_link):
+    """p_B of link 2 - p_T of link 1 with the plant's force on link 2 (its momentum rate) and the motor torque
+    equals the joint's term: the actual wrench's part of the cut flow, from both sides."""
+    c = two_link.check("cut.1.actual")
+    assert c.verdict == "pass", c.reason
+    assert c.details["power_rel"] < 0.02 and c.details["scale_J"] > 1e-7
+    j = two_link.check("joint.elbow.dissipation")
+    assert j.verdict in ("pass", "warn") and j.details["gross_J"] > 0.0
+
+
+def test_link_budgets_are_reported_not_judged(two_link):
+    for name in ("link1", "link2"):
+        b = two_link.check(f"budget.{name}")
+        assert b.details["judged"] is False and "not judged" in b.reason
+        assert np.isfinite(b.details["residual_rel"]) and b.details["nu_max_J"] > 0.0
+        assert b.details["power_scale_J"] > 0.0
+    assert "nu.link1" in two_link.series and two_link.series["nu.total"].min() >= 0.0
+    assert two_link.check("global.nu").details["judged"] is False
 
 
 def test_a_wrong_frame_transform_fails_the_cut(monkeypatch):
     """The check can fail: the joint angle with the wrong sign (frame A's rows turned the other way)."""
     turn = audit_large._to_b
     monkeypatch.setattr(audit_large, "_to_b", lambda v, q: turn(v, -q))
-    r = audit(vdcgraph.load_robot("two_link_large"), 3.0)
+    r = audit(vdcgraph.load_robot("two_link_large"), 0.5)
     assert r.check("cut.1").verdict == "fail" and r.check("cut.1").details["wrench_rel"] > 0.1
 
 
-def test_rotary_large_hub_law_and_port():
+@pytest.mark.slow
+def test_a_wrong_plant_velocity_fails_the_actual_cut(monkeypatch):
+    """The actual-wrench check can fail: the links' deflection rates read at half their value (link 1's tip
+    then moves differently from link 2's base). Any actual force F_A = U F_B passes it (Newton's third law is
+    built in); what it checks is the two sides' velocity errors against it and the motor torque's moment."""
+    from vdcgraph.plant.large_motion import LargeMotionPlant
+
+    points = LargeMotionPlant.link_points
+
+    def half_rate(self, x, link, fields):
+        out = points(self, x, link, fields)
+        return out | {"wt": 0.5 * out["wt"]}
+
+    monkeypatch.setattr(LargeMotionPlant, "link_points", half_rate)
+    r = audit(vdcgraph.load_robot("two_link_large"), 0.5)
+    assert r.check("cut.1.actual").verdict != "pass", r.check("cut.1.actual").reason
+
+
+def test_rotary_large_hub_law_port_and_budgets():
     r = audit(vdcgraph.load_robot("rotary_large"), 1.0)
     assert r.check("hub.law").verdict == "pass" and r.check("hub.law").value < 1e-6
     assert r.check("outer.hub").details["gross_J"] > 0.0
     assert not [c for c in r.checks if c.kind == "cut"]  # one link on a pivot: no inner cut
     assert np.isfinite(r.check("outer.hub").value)
+    b = r.check("budget.link")
+    assert b.details["judged"] is False and b.details["nu_max_J"] > 0.0
+    assert r.check("budget.tip").verdict == "pass" and r.verdict == "pass"

@@ -324,12 +324,12 @@ def audit(model: Model, duration: float | None = None, *, controller: Any = None
                           Location(str(model.source_path)), "disturbances")
     if getattr(model.plant, "model", "small_motion") == "large_motion" and result_flows is None:
         if controller is not None or plant is not None or model.controller.type != "vdc":
-            raise ConfigError("the audit of a large-motion run (frames that turn, docs/theory.md section 6b) is a "
-                              "cut-flow audit of the bundled large-motion VDC law only (no prebuilt controller or "
+            raise ConfigError("the audit of a large-motion run (frames that turn, docs/theory.md section 6b) is the "
+                              "audit of the bundled large-motion VDC law only (no prebuilt controller or "
                               "plant)", Location(str(model.source_path)), "plant.model")
         from vdcgraph.analysis.audit_large import audit_large_motion
 
-        return audit_large_motion(model, duration)  # labelled: meta["scope"] (budgets not audited)
+        return audit_large_motion(model, duration)  # labelled: meta["scope"] (link budgets reported, not judged)
     result, flows = result_flows if result_flows is not None else record(model, duration, controller=controller,
                                                                         plant=plant, progress=progress)
     checks, series, numbers = evaluate_graph(flows)

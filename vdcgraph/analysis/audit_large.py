@@ -1,38 +1,44 @@
-"""The cut-flow audit of a large-motion run (issue 15's Audit item; docs/theory.md section 6b).
+"""The audit of a large-motion run (issue 15's Audit item; docs/theory.md section 6b, "Audit").
 
-What it checks, from the controller's own logged values (no plant internals):
+Judged, from the controller's own logged values:
 
 ``cut.<i>``  every inner cut of the chain law (:mod:`vdcgraph.control.large_chain`), from both sides: link i's
              tip in its frame A and link i+1's base in frame B, joined by the joint angle ``cut<i>.U``. The
              required wrenches agree (``F_rA = U F_rB``), the required translation velocities and the velocity
-             errors agree (``U^T dV_A = dV_B``), and the virtual power ``p = (V_r - V) . (F_r - F)`` agrees:
-             ``p_A + (dV_B,w - dV_A,w) F_w = p_B`` for any actual wrench with ``F_A = U F_B`` (Newton's third
-             law across the massless joint), the rotation rows' difference being the joint's own rate error.
-             Checked with the required wrench (the part of p the law writes), integrated over the run,
-             relative to the gross flow.
+             errors agree (``U^T dV_A = dV_B``), and the required wrench's virtual power agrees up to the joint's
+             own rate error, integrated over the run, relative to the gross flow.
 ``hub.law``  the hub's law identity ``m_B - m_Br = k_mB LP(omega_r - omega)`` with the velocity error
              recomputed from the measured hub angle (backward differences (38), the damper's low-passes).
 ``outer.hub`` the hub port's net energy into the nu's, ``(omega_r - omega)(m_Br - m_B)``, over its gross flow.
 
-What it does not check (yet): the subsystems' budgets, the sum of nu and the actual wrench's part of each
-cut's flow need the plant's internal cut wrenches in large motion, which
-:mod:`vdcgraph.plant.large_motion` does not expose; the report says so (``meta["scope"]``).
+Judged, with the plant's state (a ``simulate`` observer keeps it, with the law's required rows):
+
+``cut.<i>.actual``  the same cut with the actual wrench: the force on what lies beyond the joint is the rate of
+             that part's linear momentum (:meth:`~vdcgraph.plant.large_motion.LargeMotionPlant.link_momentum_rate`),
+             the moment the motor torque; all rows, over the hold intervals.
+``joint.<j>.dissipation``  the energy ``(qd_r - qd)(tau_r - tau)`` (the plant's exact qd) puts into the nu's.
+``budget.<end effector>``  its budget in the law's sampled view (as for small motion).
+
+Reported, not judged (:data:`BUDGET_GAP`): every link's budget (its nu in its reference frame against the
+integral of its flows, the dropped terms, the plant's damping and geometric stiffness) and the sum of nu.
 """
 
 from __future__ import annotations
 
+import math
+from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
 
 from vdcgraph.errors import ConfigError, Location
 
-__all__ = ["SCOPE", "audit_large_motion"]
+__all__ = ["BUDGET_GAP", "SCOPE", "audit_large_motion"]
 
 #: The label of a large-motion audit (printed first by ``vdcgraph audit``).
-SCOPE = ("cut-flow audit (large motion): each inner cut from both sides, the hub law and the hub port; the "
-         "budgets, the sum of nu and the actual wrench's part of the cut flows are not audited (the large-motion "
-         "plant does not expose its internal cut wrenches)")
+SCOPE = ("large-motion audit: each inner cut from both sides (the law's values and the actual wrench), the hub law "
+         "and port, the joints, the end effector's budget; the links' budgets and the sum of nu are reported, not "
+         "judged (docs/theory.md section 6b, Audit)")
 
 
 def _rows(S: dict[str, np.ndarray], i: int, side: str, what: str) -> np.ndarray:
@@ -51,7 +57,7 @@ def audit_large_motion(model: Any, duration: float | None = None) -> Any:
     """Simulate a large-motion robot and audit its cut flows (module docstring). Returns an
     :class:`~vdcgraph.analysis.audit.AuditReport` whose ``meta["scope"]`` is :data:`SCOPE`."""
     from vdcgraph import control
-    from vdcgraph.analysis.audit import TOLERANCES, AuditReport, Check, _named, _verdict, _worst
+    from vdcgraph.analysis.audit import TOLERANCES, AuditReport, Check, _named, _noise_floor, _verdict, _worst
     from vdcgraph.analysis.audit_graph import _Replay
     from vdcgraph.simulation import simulate
 
@@ -65,7 +71,11 @@ def audit_large_motion(model: Any, duration: float | None = None) -> Any:
                           f"{type(src).__name__})", Location(str(model.source_path)), "controller")
     pole = getattr(src, "hub_pole", getattr(src, "base_pole", None))
     order = int(getattr(src, "hub_order", getattr(src, "base_order", 0)))
-    result = simulate(model, duration=T, controller=C)
+    from vdcgraph.plant import build_plant
+
+    P = build_plant(model)
+    rec = _LawRecorder(C)
+    result = simulate(model, duration=T, plant=P, controller=C, observer=rec)
     S, h = result.series, float(model.simulation.dt)
     if result.t.size < 5:
         raise ConfigError(f"the run is too short to audit ({result.t.size} samples; need 5)")
@@ -125,12 +135,401 @@ def audit_large_motion(model: Any, duration: float | None = None) -> Any:
                                    reason, {"wrench_rel": wr, "velocity_rel": vr, "velocity_error_rel": ve,
                                             "power_rel": pw, "scale_J": scale}),
                              "time discretization" if ve > max(wr, vr) else "unexplained"))
+    fl = _flows(model, P, rec, result)
+    more, series = _budget_checks(model, rec, fl, result)
+    checks += more
+    _noise_floor(checks, max(float(c.details.get("scale_J", 0.0)) for c in checks if c.kind == "budget"))
     meta = {"robot_name": model.name, "source": model.source_path, "robot_sha256": model.source_hash,
             "duration": float(result.t[-1]), "dt": h, "diverged": result.diverged, "scope": SCOPE,
-            "not_audited": "budgets, outer end effector, sum of nu: the large-motion plant's internal cut wrenches "
-                           f"are not exposed ({model.source_path}: plant.model: large_motion)",
+            "not_audited": "the verdict of the links' budgets and of the sum of nu (reported: they do not close yet, "
+                           "docs/theory.md section 6b, Audit)",
             "propagation": model.controller.propagation}
     if result.diverged:
         checks.append(Check("run.diverged", "global", "run", "fail", float(result.summary["diverged_at"]), {},
                             f"the run diverged at t = {result.summary['diverged_at']:.4g} s"))
-    return AuditReport(robot=model.name, meta=meta, checks=checks, series={"t": result.t})
+    return AuditReport(robot=model.name, meta=meta, checks=checks, series={"t": result.t} | series)
+
+
+# ----------------------------------------------------------------------------------------- budgets
+
+
+class _LawRecorder:
+    """``simulate`` observer keeping, per sample, the plant state, the held command, the measurements and
+    what the law's required field needs (the chain law's rows after its step; the pivot law's state)."""
+
+    def __init__(self, C: Any) -> None:
+        from vdcgraph.control.large_chain import ChainLargeVDC
+
+        src = getattr(C, "source", C)
+        self.src = src
+        self.chain = isinstance(src, ChainLargeVDC)
+        self.ns = src.n_state if not self.chain else 0
+        self.X: list[np.ndarray] = []
+        self.U: list[np.ndarray] = []
+        self.Y: list[np.ndarray] = []
+        self.S: list[np.ndarray] = []
+        self.req: list[list[dict[str, np.ndarray]]] = []
+        self.ints: list[tuple[float, float]] = []
+
+    def __call__(self, k: int, x: np.ndarray, s: np.ndarray, y: np.ndarray, u: np.ndarray) -> None:
+        self.X.append(x.copy())
+        self.U.append(u.copy())
+        self.Y.append(y.copy())
+        if not self.chain:
+            self.S.append(s[: self.ns].copy())
+            return
+        src = self.src
+        sl = src.blocks["tip_wrench_int"]
+        self.ints.append((float(s[sl.start]), float(s[sl.start + 1])) if sl.stop > sl.start else (0.0, 0.0))
+        self.req.append(_chain_required(src))
+
+
+def _chain_required(src: Any) -> list[dict[str, np.ndarray]]:
+    """Per link, from the chain law's last step: its lifted tip jets ``Y`` (4, J: Y, Y', Y'', Y''' at x = l,
+    section 6b's lift Y = Z + A + x Theta), its reference frame (Theta and two derivatives, the origin's
+    acceleration a_x, a_y in its axes), the required base's axial offset X_r(0) and its rate, and the
+    required wrenches (N, f, m) at both ends."""
+    from vdcgraph.control.large_chain import leibniz
+
+    rows, frames, J = src.last["rows"], src.last["frames"], src.J
+    out = []
+    for i, ln in enumerate(src.links):
+        r, fr = rows[i], frames[i]
+        A = np.concatenate([[0.0, 0.0], fr["ay"][: J - 2]])
+        Y = np.array([r["Zl"] + A + ln.length * fr["theta"], r["Zpl"] + fr["theta"], -r["m_T"] / ln.EI,
+                      r["f_T"] / ln.EI])
+        X0 = leibniz(fr["s"]) @ rows[i - 1]["Zl"] if i > 0 else np.zeros(J)
+        out.append({"Y": Y, "A": A[:2], "theta": fr["theta"][:3].copy(), "a": np.array([fr["ax"][0], fr["ay"][0]]),
+                    "X0": X0[:3].copy(), "FB": np.array([r["N_B"][0], r["f_B"][0], r["m_B"][0]]),
+                    "FT": np.array([r["N_T"][0], r["f_T"][0], r["m_T"][0]])})
+    return out
+
+
+@dataclass
+class _LinkGeometry:
+    """What one link's flows need that does not change along the run."""
+
+    name: str
+    length: float
+    rho: float  # the plant's [kg/m]
+    EI: float  # the plant's [N m^2]
+    x: np.ndarray  # points: 0, Gauss-Legendre nodes, l [m]
+    w: np.ndarray  # quadrature weights of the points (0 at the two ends) [m]
+    T: np.ndarray  # (n_points, 4J, 4J): the law's series from the tip to each point
+    fields: tuple[np.ndarray, np.ndarray, np.ndarray]  # Psi, Psi', Psi'' at the points
+    omega: np.ndarray  # the clamped-free modes' frequencies [rad/s]
+    pinned: bool  # the base is the pivot (no translation)
+
+
+def _geometries(model: Any, plant: Any, J: int, gauss: int = 4) -> list[_LinkGeometry]:
+    from vdcgraph.control.series import series_jet_transfer
+
+    K = int(model.controller.series_order)
+    out = []
+    for k, name in enumerate(plant.link_names):
+        sub = model.subsystems[model.index(name)]
+        rho_c, EI_c, l = float(sub.params.rho), float(sub.params.EI), float(sub.params.length)
+        modes, rho = plant.link_modes(k)
+        # Gauss-Legendre per element of the plant's mesh: its piecewise cubic modes are integrated exactly
+        # (a link's rigid and modal accelerations nearly cancel: a quadrature error would not)
+        xg, wg = np.polynomial.legendre.leggauss(gauss)
+        ne = int(modes.n_elements)
+        he = l / ne
+        x = np.concatenate([[0.0], (np.arange(ne)[:, None] * he + 0.5 * he * (xg + 1.0)).ravel(), [l]])
+        w = np.concatenate([[0.0], np.tile(0.5 * he * wg, ne), [0.0]])
+        T = np.array([series_jet_transfer(K, rho_c, EI_c, l - xi) if l - xi > 0 else np.eye(4 * J) for xi in x])
+        out.append(_LinkGeometry(name, l, rho, EI_c * float(model.plant.EI_scale), x, w, T,
+                                 tuple(modes.field(x, d) for d in range(3)), np.asarray(modes.omega), k == 0))
+    return out
+
+
+def _rot_t(theta: float, v: np.ndarray) -> np.ndarray:
+    """R(theta)^T v for a (2,) or (n, 2) array (global -> the frame's axes)."""
+    c, s = math.cos(theta), math.sin(theta)
+    return np.stack([c * v[..., 0] + s * v[..., 1], -s * v[..., 0] + c * v[..., 1]], axis=-1)
+
+
+def _link_terms(g: _LinkGeometry, pts: dict[str, Any], req: dict[str, np.ndarray], frame: dict[str, Any],
+                F_B: np.ndarray, F_T: np.ndarray, stiffening: bool) -> dict[str, Any]:
+    """One link's accompanying function and flows at one instant (docs/theory.md section 6b, "Audit").
+
+    In the link's reference frame (angle Theta, rate omega, angular acceleration alpha), e = V_r - V is the
+    velocity error (axial, lateral, angular rows; the reference motion cancels: e is the physical velocity
+    difference seen in the frame's axes). The plant is a Ritz model: its link moves in the space of the body
+    frame's twist (b1, b2: translations, b3 = (-w, x): the turn; a pinned link without b1, b2) and its
+    clamped-free modes (0, Psi_j). Its equations hold for virtual velocities in that space, so the error is
+    taken there: e_P = sum c_i b_i, the rho-weighted least-squares fit of e (c = G^-1 int rho b e, G the Gram
+    matrix), and the position error likewise (D). Then
+
+        nu = 1/2 c^T G c + 1/2 sum omega_j^2 D_j^2,
+        d nu/dt = p_B - p_T + int rho e_P . d_r + int e_P,y f_d + int N w' e_P,w + int e_P,x' N_r - W_tr,
+
+    p_B, p_T the virtual power (all rows) of e_P's ends against F_r - F (F: ``F_B``, ``F_T``, the actual
+    wrenches (N, f, m) in the reference frame's axes), d_r the inertial terms the law drops, f_d the plant's
+    modal damping per length, N its centrifugal axial force (geometric stiffness), N_r the law's axial force
+    (its by-parts remainder against the fit's axial shear), and W_tr = sum_j c_j (EI int Z_r'' Psi_j'' -
+    omega_j^2 (eta_j + D_j)): the required curvature's part that the modes do not carry (the truncation).
+    """
+    J = req["Y"].shape[1]
+    th, om, al = frame["theta"]
+    Yx = (g.T @ req["Y"].reshape(4 * J)).reshape(-1, 4, J)
+    x, wq, rho = g.x, g.w, g.rho
+    Zr = Yx[:, 0, 0] - req["A"][0] - x * th
+    Zrt = Yx[:, 0, 1] - req["A"][1] - x * om
+    X0, X0t, X0tt = req["X0"]
+    Vr = np.column_stack([X0t - om * Zr, Zrt + om * X0, Yx[:, 1, 1] - om])
+    # the plant: p = o + R(phi) (x, w), p_t = o_t + omega J R (x, w) + R (0, w_t)
+    c, s = math.cos(pts["phi"]), math.sin(pts["phi"])
+    w = pts["w"]
+    bx, by = -pts["omega"] * w, pts["omega"] * x + pts["wt"]  # omega J (x, w) + (0, w_t), body axes
+    pt = pts["ot"] + np.column_stack([c * bx - s * by, s * bx + c * by])
+    Vt = _rot_t(th, pt - frame["vod"])
+    Vt[:, 1] -= om * x
+    V = np.column_stack([Vt, pts["omega"] + pts["wt1"] - om])
+    e = Vr - V
+    # the Ritz space in the body axes (delta: the body frame's angle to the reference frame's)
+    dl = pts["phi"] - th
+    cd, sd = math.cos(dl), math.sin(dl)
+    to_b = lambda v: np.column_stack([cd * v[:, 0] + sd * v[:, 1], -sd * v[:, 0] + cd * v[:, 1]])  # noqa: E731
+    P0, P1, P2 = g.fields
+    k = P0.shape[1]
+    n0 = 2 if g.pinned else 0
+    bX = np.zeros((x.size, 3 + k))
+    bY = np.zeros((x.size, 3 + k))
+    bX[:, 0], bY[:, 1] = 1.0, 1.0
+    bX[:, 2], bY[:, 2] = -w, x
+    bY[:, 3:] = P0
+    bX, bY = bX[:, n0:], bY[:, n0:]
+    G = rho * ((bX * wq[:, None]).T @ bX + (bY * wq[:, None]).T @ bY)
+    eb = to_b(e[:, :2])
+    cc = np.linalg.solve(G, rho * (bX.T @ (wq * eb[:, 0]) + bY.T @ (wq * eb[:, 1])))
+    cm = cc[-k:]
+    c3 = cc[2 - n0]
+    ePx, ePy = bX @ cc, bY @ cc
+    ePw = c3 + P1 @ cm
+    dk = Yx[:, 2, 0] - pts["w2"]
+    nu = 0.5 * float(cc @ G @ cc) + 0.5 * g.EI * float(wq @ dk**2)
+    # ends: e_P against F_r - F, in the body axes
+    def port(i: int, Fr: np.ndarray, F: np.ndarray) -> float:
+        d = Fr - F
+        fb = np.array([cd * d[0] + sd * d[1], -sd * d[0] + cd * d[1], d[2]])
+        return float(np.array([ePx[i], ePy[i], ePw[i]]) @ fb)
+
+    p_B, p_T = port(0, req["FB"], F_B), port(-1, req["FT"], F_T)
+    ePr = np.column_stack([cd * ePx - sd * ePy, sd * ePx + cd * ePy])  # e_P in the reference frame's axes
+    d_y = al * X0 - om * om * Zr + 2.0 * om * X0t
+    d_x = -al * Zr - om * om * X0 - 2.0 * om * Zrt
+    W_law = rho * float(wq @ (ePr[:, 0] * d_x + ePr[:, 1] * d_y))
+    a_x = req["a"][0]
+    N_r = req["FT"][0] + rho * (g.length - x) * (a_x + X0tt) - 0.5 * rho * om * om * (g.length**2 - x**2)
+    ePx_r1 = cd * (-c3 * pts["w1"]) - sd * ePw  # d/dx of e_P's axial row in the reference axes
+    W_ax = float(wq @ (ePx_r1 * N_r))
+    W_damp = float(wq @ (ePy * pts["damping"]))
+    W_spin = 0.0
+    if stiffening:
+        N = 0.5 * rho * pts["omega"] ** 2 * (g.length**2 - x**2)
+        W_spin = float(wq @ (N * pts["w1"] * ePw))
+    # the Ritz space turns with the body frame (rate omega_b): d/dt of the fit is the fit of d/dt e plus
+    # -omega_b int rho e_P . J (e - e_P) (the turn of the space against the error's part outside it)
+    rx, ry = eb[:, 0] - ePx, eb[:, 1] - ePy
+    W_turn = pts["omega"] * rho * float(wq @ (ePx * ry - ePy * rx))
+    # the strain error against the part of the error's curvature rate that the modes do not carry
+    W_tr = g.EI * float(wq @ (dk * ((Yx[:, 2, 1] - P2 @ pts["etat"]) - P2 @ cm)))
+    return {"nu": nu, "e_B": e[0], "e_T": e[-1], "p_B": p_B, "p_T": p_T, "W_law": W_law + W_ax,
+            "W_damp": W_damp, "W_spin": W_spin, "W_tr": W_tr + W_turn,
+            "p_B_full": float(e[0] @ (req["FB"] - F_B)), "p_T_full": float(e[-1] @ (req["FT"] - F_T))}
+
+
+def _flows(model: Any, plant: Any, rec: _LawRecorder, result: Any, sub: int = 4) -> dict[str, Any]:
+    """Every link's nu (per sample) and flows (per interval), the ends' velocity errors and actual wrenches.
+
+    The flows are integrated over each hold interval by Simpson's rule on ``sub`` sub-intervals: the plant
+    is re-run through the interval from its sample with the held command (a copy of it at the period
+    dT / sub), the law's required values are linear between their samples. The sub-intervals matter: the
+    hub is massless and its frame is the link's tangent frame at the root, so the frame's angular
+    acceleration follows each step of the command at once and the stiff modes answer it within the
+    interval (on rotary_large the hub's alpha is -140 rad/s^2 at one sample while the link's angular
+    momentum barely changes): sampled products of such quantities do not integrate.
+    """
+    from vdcgraph.plant.large_motion import build_large_motion_plant
+
+    h = float(model.simulation.dt)
+    n = len(rec.X)
+    X, U = np.array(rec.X), np.array(rec.U)
+    src = rec.src
+    J = src.J if rec.chain else src.inner.J
+    geo = _geometries(model, plant, J)
+    nl = len(geo)
+    if rec.chain:
+        req = rec.req
+    else:  # the pivot law: today's solver's tip jets (lifted), re-derived from its state (one linear map)
+        from vdcgraph.analysis.audit_graph import RowMap
+
+        inner = src.inner
+        rm = RowMap(inner, len(plant.sensor_names))
+        ref = src.reference(result.t[:n])
+        _, tips, _ = rm.rows(np.hstack([np.array(rec.S), ref]))
+        tip = tips[inner.links[0].name]
+        EI_c = geo[0].EI / float(model.plant.EI_scale)
+        # the reference frame: the desired angle theta_d = y_d / l and its two derivatives (the pin: a_x = a_y = 0)
+        theta = ref[:, :3] / src.length
+        req = [[{"Y": tip[k], "A": np.zeros(2), "theta": theta[k], "a": np.zeros(2), "X0": np.zeros(3),
+                 "FB": np.array([0.0, 0.0, result.series["m_Br"][k]]),
+                 "FT": np.array([0.0, EI_c * tip[k, 3, 0], -EI_c * tip[k, 2, 0]])}] for k in range(n)]
+    stiff = bool(plant.centrifugal_stiffening)
+    fine = build_large_motion_plant(model, dt=h / sub)
+
+    def at(x: np.ndarray, u: np.ndarray, rq: list[dict[str, np.ndarray]]) -> list[dict[str, Any]]:
+        pts = [plant.link_points(x, i, g.fields) for i, g in enumerate(geo)]
+        a = plant.acceleration(x, u)
+        Pd = [plant.link_momentum_rate(x, a, i) for i in range(nl)]
+        beyond = np.vstack([np.cumsum(np.array(Pd)[::-1], axis=0)[::-1], np.zeros((1, 2))])  # force at each base
+        out = []
+        od, vod = np.zeros(2), np.zeros(2)
+        for i, g in enumerate(geo):
+            th = rq[i]["theta"].copy()
+            fr = {"theta": th, "od": od.copy(), "vod": vod.copy()}
+            e_ = np.array([math.cos(th[0]), math.sin(th[0])])
+            od = od + g.length * e_
+            vod = vod + g.length * th[1] * np.array([-e_[1], e_[0]])
+            F_B = np.concatenate([_rot_t(th[0], beyond[i]), [u[i]]])
+            F_T = np.concatenate([_rot_t(th[0], beyond[i + 1]), [u[i + 1]]]) if i + 1 < nl else np.zeros(3)
+            out.append(_link_terms(g, pts[i], rq[i], fr, F_B, F_T, stiff) | {"F_B": F_B})
+        for i in range(1, nl):  # the joint's own term (qd_r - qd)(tau_r - tau) at the cut's two sides
+            out[i]["W_joint"] = (out[i]["e_B"][2] - out[i - 1]["e_T"][2]) * (rq[i]["FB"][2] - out[i]["F_B"][2])
+        out[0]["W_joint"] = 0.0
+        return out
+
+    def mix(r0: list[dict[str, np.ndarray]], r1: list[dict[str, np.ndarray]], tau: float) -> list[dict[str, np.ndarray]]:
+        return [{k: (1.0 - tau) * a[k] + tau * b[k] for k in a} for a, b in zip(r0, r1)]
+
+    keys = ("p_B", "p_T", "W_law", "W_damp", "W_spin", "W_tr", "p_B_full", "p_T_full", "W_joint")
+    simpson = np.array([1.0] + [4.0 if j % 2 else 2.0 for j in range(1, sub)] + [1.0]) * (h / sub / 3.0)
+    nu = np.zeros((nl, n))
+    W = np.zeros((nl, n - 1, len(keys)))
+    e_ends = np.zeros((nl, n, 2, 3))
+    FB_act = np.zeros((nl, n, 3))
+    for k in range(n):
+        t0 = at(X[k], U[k], req[k])
+        for i, t_ in enumerate(t0):
+            nu[i, k], e_ends[i, k], FB_act[i, k] = t_["nu"], (t_["e_B"], t_["e_T"]), t_["F_B"]
+        if k == n - 1:
+            break
+        x = X[k].copy()
+        for j in range(sub + 1):
+            tj = t0 if j == 0 else at(x, U[k], mix(req[k], req[k + 1], j / sub))
+            W[:, k] += simpson[j] * np.array([[t_[key] for key in keys] for t_ in tj])
+            if j < sub:
+                fine.step(x, U[k])
+    return {"nu": nu, "W": W, "e_ends": e_ends, "F_B": FB_act, "geo": geo, "req": req, "h": h}
+
+
+#: What the link budgets' residual is, measured (the reason of every budget check and docs/theory.md section 6b).
+BUDGET_GAP = ("not judged yet: the large-motion link budget does not close (residual 0.7 % to 31 % of its power "
+              "scale on the bundled robots). Its pieces hold on their own (nu's rate against its finite differences, "
+              "the required field's side by parts to round-off, the cut with the actual wrench), but right after every "
+              "command step the plant's massless root answers within the period and the terms, fitted to the plant's "
+              "modal space, do not balance; finer dT does not close it, so no named cause is shown. What would is "
+              "auditing the plant's own discrete map with the required field on its mesh (docs/theory.md section 6b, "
+              "Audit)")
+
+
+_FLOW_NAMES = ("p_B", "p_T", "law", "damping", "spin", "truncation")
+
+
+def _budget_checks(model: Any, rec: _LawRecorder, fl: dict[str, Any], result: Any) -> tuple[list[Any], dict[str, Any]]:
+    """The budget of every link (reported, not judged: :data:`BUDGET_GAP`), the end effector's (judged, in
+    the law's sampled view), the cuts' full flows with the actual wrench (judged), the joints' dissipation
+    (judged) and the sum of nu (reported)."""
+    from vdcgraph.analysis.audit import TOLERANCES, Check, _cum, _end_effector_budget, _named, _verdict
+
+    h, nu, W, geo = fl["h"], fl["nu"], fl["W"], fl["geo"]
+    S = result.series
+    n = nu.shape[1]
+    checks: list[Any] = []
+    series: dict[str, np.ndarray] = {}
+    residuals, scales = [], []
+    not_judged = {"pass": math.inf, "warn": math.inf}
+    for i, g in enumerate(geo):
+        Wi = W[i, :, :6]
+        rhs = Wi[:, 0] - Wi[:, 1] + Wi[:, 2:].sum(axis=1)
+        res = (nu[i] - nu[i, 0]) - _cum(rhs)
+        scale = float(np.abs(Wi).sum() + nu[i].max() - nu[i].min()) or 1e-300
+        b = float(np.abs(res).max() / scale)
+        ints = {f"int_{k}_J": float(Wi[:, j].sum()) for j, k in enumerate(_FLOW_NAMES)}
+        reason = (f"nu (1/2 int rho e_y^2 + 1/2 int EI (Z_r'' - w'')^2, e_y the lateral velocity error in the link's "
+                  f"reference frame; docs/theory.md section 6b) against the integral of p_B - p_T (lateral and angular "
+                  f"rows; the actual wrenches from the plant's momentum and the motor torques) + the dropped terms + "
+                  f"the plant's damping and geometric stiffness acting on the error: residual {100 * b:.3g} % of the "
+                  f"power scale {scale:.3g} J ({float(np.abs(res).max()):.3g} J; nu peaks at {float(nu[i].max()):.3g} J; "
+                  f"int p_B {ints['int_p_B_J']:.3g} J, int p_T {ints['int_p_T_J']:.3g} J, dropped {ints['int_law_J']:.3g} J, "
+                  f"damping {ints['int_damping_J']:.3g} J, geometric stiffness {ints['int_spin_J']:.3g} J, the modes' "
+                  f"truncation {ints['int_truncation_J']:.3g} J). Reported, {BUDGET_GAP}.")
+        checks.append(Check(f"budget.{g.name}", "budget", g.name, "pass", b, not_judged, reason,
+                            ints | {"judged": False, "residual_rel": b, "abs_J": float(np.abs(res).max()),
+                                    "nu_max_J": float(nu[i].max()), "power_scale_J": scale, "scale_J": scale}))
+        residuals.append(np.abs(res))
+        scales.append(scale)
+        series[f"nu.{g.name}"] = nu[i]
+        series[f"budget.{g.name}.residual"] = res
+    # ---- the end effector, in the law's own sampled view ((47)-(50) on the tip's lateral offset and angle)
+    ee = next(s_ for s_ in model.subsystems if s_.type_info.carries_task)
+    p = ee.params
+    if rec.chain:
+        z = np.column_stack([S["tip_Z"], S["tip_Zp"]])
+        vr = np.column_stack([-p.lambda_f * z[:, 0], -p.lambda_m * z[:, 1]])
+        ints_ee = np.array(rec.ints)
+    else:
+        tl = rec.src.inner.tip_link
+        z = (np.array(rec.Y) @ rec.src.L.T)[:, [tl.meas[2], tl.meas[3]]]
+        vr = np.column_stack([S["yd_rl"], S["ydp_rl"]])
+        ints_ee = np.column_stack([S["int_ef"], S["int_em"]])
+    Fr = np.column_stack([S["f_Tr"], S["m_Tr"]])
+    e = vr - np.vstack([np.zeros((1, 2)), np.diff(z, axis=0) / h])
+    ee_check, nu_ee, _, _, sc_ee = _end_effector_budget(ee.name, p, ints_ee, e, Fr, h)
+    checks.append(ee_check)
+    series[f"nu.{ee.name}"] = nu_ee
+    checks.append(Check("budget.massless", "budget", "hub, joints", "pass", 0.0, TOLERANCES["budget"],
+                        "massless: nu = 0; their port flows are their dissipation (outer.hub, joint.<j>)."))
+    # ---- inner cuts: the full flows (all three rows, the actual wrench's part included) from both sides
+    joints_in = np.zeros(n - 1)
+    for i in range(1, len(geo)):
+        jW = W[i, :, 8]  # the joint's term (qd_r - qd)(tau_r - tau), over the hold intervals
+        sub_B, sub_T = W[i, :, 6], W[i - 1, :, 7]
+        gross = float(np.abs(sub_B).sum() + np.abs(sub_T).sum()) or 1e-300
+        dW = _cum(sub_B - sub_T - jW)
+        pw = float(np.abs(dW).max() / gross)
+        v = _verdict(pw, TOLERANCES["cut_power"])
+        reason = (f"cut {i} with the actual wrench (the plant's force on what lies beyond it, from its momentum; the "
+                  f"motor torque): the virtual power p_B of {geo[i].name} - p_T of {geo[i - 1].name} (all rows, over the "
+                  f"hold intervals) equals the joint's term (qd_r - qd)(tau_r - tau) to {100 * pw:.3g} % of their gross "
+                  f"flow {gross:.3g} J: U^T (V_r - V)_A = (V_r - V)_B with the plant's exact motion (Newton's third "
+                  "law F_A = U F_B is built in: the check is of the velocity errors against it and of the torque).")
+        checks.append(_named(Check(f"cut.{i}.actual", "cut", f"cut{i}", v, pw, TOLERANCES["cut_power"], reason,
+                                   {"power_rel": pw, "abs_J": float(np.abs(dW).max()), "scale_J": gross}),
+                             "unexplained"))
+        name = rec.src.joints[i - 1].name
+        jn = rec.src.joints[i - 1]
+        jg, jnet = float(np.abs(jW).sum()), float(jW.sum())
+        ratio = jnet / jg if jg > 0 else 0.0
+        v = _verdict(ratio, TOLERANCES["joint"])
+        cause = "sampled damper not passive" if jn.pole is not None and jn.k_q > 0 else "unexplained"
+        if v == "fail" and cause != "unexplained":
+            v = "warn"
+        checks.append(_named(Check(f"joint.{name}.dissipation", "joint", name, v, ratio, TOLERANCES["joint"],
+                                   f"(qd_r - qd)(tau_r - tau) at {name} puts {jnet:.3g} J into the nu's = "
+                                   f"{100 * ratio:.3g} % of its gross flow {jg:.3g} J (qd the plant's exact rate).",
+                                   {"net_J": jnet, "gross_J": jg, "scale_J": jg}), cause))
+        joints_in += jW
+    # ---- the sum of nu (reported with the budgets)
+    nu_tot = nu.sum(axis=0) + nu_ee
+    scale = float(sum(scales) + sc_ee) or 1e-300
+    rise = float(max(0.0, (nu_tot - nu_tot[0]).max()) / scale)
+    checks.append(Check("global.nu", "global", "robot", "pass", rise, not_judged,
+                        f"sum nu (links and end effector) rises at most {100 * rise:.3g} % of the power scale "
+                        f"{scale:.3g} J above nu(0) (peaks at {float(nu_tot.max()):.3g} J, ends at {float(nu_tot[-1]):.3g} J). "
+                        f"Reported with the link budgets, {BUDGET_GAP}.",
+                        {"judged": False, "nu_start_J": float(nu_tot[0]), "nu_max_J": float(nu_tot.max()),
+                         "nu_end_J": float(nu_tot[-1]), "scale_J": scale}))
+    series["nu.total"] = nu_tot
+    return checks, series

@@ -677,6 +677,72 @@ class LargeMotionPlant:
         """Their lengths [m]."""
         return tuple(L.modes.length for L in self._links)
 
+    def link_points(self, x: NDArray[np.float64], link: int, fields: Any) -> dict[str, Any]:
+        """The motion of points along a link, for the large-motion audit (:mod:`vdcgraph.analysis.audit_large`).
+
+        Parameters
+        ----------
+        x : ndarray
+            Plant state.
+        link : int
+            Position of the link in :attr:`link_names`.
+        fields : tuple of ndarray
+            ``(Psi, Psi', Psi'')`` at the points, each ``(n_points, k)``: ``modes.field(points, d)`` of
+            :meth:`link_modes` (computed once by the caller).
+
+        Returns
+        -------
+        dict
+            ``o``, ``ot`` (2,): the body frame's origin [m] and its velocity [m/s]; ``phi``, ``omega``: its
+            angle [rad] and rate [rad/s]; ``w``, ``wt``, ``w1``, ``w2``, ``wt1`` (n_points,): deflection [m],
+            its rate [m/s], slope [rad], curvature [1/m] and slope rate [rad/s] in the body frame; ``eta``, ``etat``:
+            the modal amplitudes and their rates; ``damping`` (n_points,): the
+            modal damping's lateral force per unit length in the body frame, ``rho Psi (D eta_t)`` [N/m];
+            ``momentum`` (2,): the link's linear momentum ``int rho p_t dx`` [kg m/s].
+        """
+        n = self._n
+        L = self._links[link]
+        if L.sign != 1.0:
+            raise NotImplementedError("link_points: a link of orientation -1")
+        q, v = x[:n], x[n:]
+        fr = self._frames(q, v)
+        eta, etat = q[L.cols], v[L.cols]
+        P0, P1, P2 = fields
+        w, wt = P0 @ eta, P0 @ etat
+        phi, om = float(fr.phi[L.port_in]), float(fr.omega[L.port_in])
+        return {"phi": phi, "omega": om, "o": fr.o[L.port_in], "ot": fr.ot[L.port_in], "w": w, "wt": wt, "eta": eta, "etat": etat, "w1": P1 @ eta, "w2": P2 @ eta, "wt1": P1 @ etat,
+                "damping": L.rho * (P0 @ (self._D[L.cols] * etat)),
+                "momentum": self._momentum(fr, L, eta, etat)}
+
+    def _momentum(self, fr: _Frames, L: _Link, eta: NDArray[np.float64], etat: NDArray[np.float64]
+                  ) -> NDArray[np.float64]:
+        """``int rho p_t dx`` of a link: m o_t + omega J R (S_x, S_w) + R (0, S_wt) [kg m/s]."""
+        phi, om = float(fr.phi[L.port_in]), float(fr.omega[L.port_in])
+        c, s = math.cos(phi), math.sin(phi)
+        Sw, Swt = float(L.modes.s @ eta), float(L.modes.s @ etat)
+        bx, by = -om * Sw, om * L.Sx + Swt  # omega J (S_x, S_w) + (0, S_wt) in the body axes
+        return L.modes.mass * fr.ot[L.port_in] + np.array([c * bx - s * by, s * bx + c * by])
+
+    def link_momentum_rate(self, x: NDArray[np.float64], a: NDArray[np.float64], link: int) -> NDArray[np.float64]:
+        """d/dt of the link's linear momentum [N] at state ``x`` with the accelerations ``a``
+        (:meth:`acceleration`): the net force on the link (the force at its base when its tip is free).
+        Central difference along the motion ``(q_t, q_tt)`` with a step of 1e-6 s (the momentum is smooth
+        in the state: its error is of order 1e-12 relative)."""
+        n = self._n
+        L = self._links[link]
+        eps = 1e-6
+        out = np.zeros(2)
+        for sgn in (1.0, -1.0):
+            q, v = x[:n] + sgn * eps * x[n:], x[n:] + sgn * eps * a
+            out += sgn * self._momentum(self._frames(q, v), L, q[L.cols], v[L.cols])
+        return out / (2.0 * eps)
+
+    def link_modes(self, link: int) -> Any:
+        """The clamped-free modes of a link (:class:`vdcgraph.fem.floating_frame.ClampedModes`) and its
+        rho [kg/m]: ``(modes, rho)``."""
+        L = self._links[link]
+        return L.modes, L.rho
+
     def link_shape(self, x: NDArray[np.float64], link: int, points: NDArray[np.float64], magnify: float = 1.0,
                    about: str = "frame") -> NDArray[np.float64]:
         """Global (X, Y) of points along a link, its deflection magnified in its body frame [m].
