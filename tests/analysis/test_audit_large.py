@@ -81,4 +81,5 @@ def test_rotary_large_hub_law_port_and_budgets():
     assert np.isfinite(r.check("outer.hub").value)
     b = r.check("budget.link")
     assert b.details["judged"] is False and b.details["nu_max_J"] > 0.0
+    assert "info  budget.link" in r.text()  # shown as reported, not as a verdict
     assert r.check("budget.tip").verdict == "pass" and r.verdict == "pass"

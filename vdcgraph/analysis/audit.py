@@ -175,7 +175,8 @@ class AuditReport:
             lines += [f"  scope: {self.meta['scope']}", f"  not audited: {self.meta.get('not_audited', '')}"]
         for c in sorted(self.checks, key=lambda c: -_ORDER[c.verdict]):
             why = f"  [cause: {c.cause}]" if c.verdict != "pass" else ""
-            lines.append(f"  {c.verdict:4s}  {c.id:28s} {c.value:10.3g}{why}  {c.reason}")
+            shown = "info" if c.details.get("judged") is False else c.verdict  # reported, not judged
+            lines.append(f"  {shown:4s}  {c.id:28s} {c.value:10.3g}{why}  {c.reason}")
         return "\n".join(lines)
 
     def write(self, out_dir: str | Path, series: bool = False) -> Path:

@@ -457,9 +457,9 @@ def _budget_checks(model: Any, rec: _LawRecorder, fl: dict[str, Any], result: An
         scale = float(np.abs(Wi).sum() + nu[i].max() - nu[i].min()) or 1e-300
         b = float(np.abs(res).max() / scale)
         ints = {f"int_{k}_J": float(Wi[:, j].sum()) for j, k in enumerate(_FLOW_NAMES)}
-        reason = (f"nu (1/2 int rho e_y^2 + 1/2 int EI (Z_r'' - w'')^2, e_y the lateral velocity error in the link's "
-                  f"reference frame; docs/theory.md section 6b) against the integral of p_B - p_T (lateral and angular "
-                  f"rows; the actual wrenches from the plant's momentum and the motor torques) + the dropped terms + "
+        reason = (f"nu (1/2 int rho |e_P|^2 + 1/2 int EI (Z_r'' - w'')^2, e_P the velocity error fitted to the plant's "
+                  f"modal space, in the link's reference frame; docs/theory.md section 6b) against the integral of "
+                  f"p_B - p_T (the actual wrenches from the plant's momentum and the motor torques) + the dropped terms + "
                   f"the plant's damping and geometric stiffness acting on the error: residual {100 * b:.3g} % of the "
                   f"power scale {scale:.3g} J ({float(np.abs(res).max()):.3g} J; nu peaks at {float(nu[i].max()):.3g} J; "
                   f"int p_B {ints['int_p_B_J']:.3g} J, int p_T {ints['int_p_T_J']:.3g} J, dropped {ints['int_law_J']:.3g} J, "
