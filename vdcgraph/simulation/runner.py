@@ -326,6 +326,15 @@ def _lifted_loop(P: Any, C: Any, x: np.ndarray, s: np.ndarray, ref: np.ndarray, 
     return k_end, snaps
 
 
+def _numba_available() -> bool:
+    """numba imports (it and its LLVM may also fail to load for want of memory)."""
+    try:
+        import numba  # noqa: F401
+    except (ImportError, OSError, MemoryError):
+        return False
+    return True
+
+
 class _Diverged(Exception):
     """A chunk of a fast run tripped the divergence guard (the reference loop runs the run again)."""
 
@@ -334,21 +343,32 @@ def _structured_loop(P: Any, C: Any, x: np.ndarray, s: np.ndarray, ref: np.ndarr
                      load_G: np.ndarray | None, load_values: np.ndarray, meas_log: np.ndarray,
                      ctrl_log: np.ndarray, limit: float, progress: Any,
                      snapshot_every: int | None) -> tuple[int, list[Any]] | None:
-    """A closed loop too large to lift: the reference loop's sample with the controller's matrix sparse
-    (:func:`vdcgraph.simulation.lifted.run_structured`); None where it does not apply or trips the guard."""
-    from vdcgraph.simulation import lifted
+    """A closed loop too large to lift: the plant's response batched over blocks in its modal basis, the
+    controller's matrix sparse, compiled (:mod:`vdcgraph.simulation.modal_blocks`; without numba the
+    reference loop's sample with the sparse controller, :func:`vdcgraph.simulation.lifted.run_structured`);
+    None where it does not apply or trips the guard."""
+    from vdcgraph.simulation import lifted, modal_blocks
 
-    J = lifted.joint_map(P, C)
-    if J is None:
-        return None
     n = meas_log.shape[0]
-    u_log = np.empty((n, J.n_u))
-    with interrupts.polling():
-        k_end, snaps = lifted.run_structured(J, x.copy(), s.copy(), ref, noise, load_G, load_values, meas_log,
-                                             ctrl_log, u_log, stop=interrupts.requested, progress=progress,
-                                             snapshot_every=snapshot_every)
+    u_log = np.empty((n, len(P.input_names)))
+    mb = modal_blocks.modal_blocks(P, C, load_G) if _numba_available() else None
+    if mb is not None:  # the plant's response batched per block in its modal basis, compiled: (B1)-(B3)
+        from vdcgraph.analysis.stability import blas_threads
+
+        with interrupts.polling(), blas_threads(0):
+            k_end, snaps = modal_blocks.run(mb, x.copy(), s.copy(), ref, noise, load_values, meas_log, ctrl_log,
+                                            u_log, stop=interrupts.requested, progress=progress,
+                                            snapshot_every=snapshot_every)
+    else:
+        J = lifted.joint_map(P, C)
+        if J is None:
+            return None
+        with interrupts.polling():
+            k_end, snaps = lifted.run_structured(J, x.copy(), s.copy(), ref, noise, load_G, load_values, meas_log,
+                                                 ctrl_log, u_log, stop=interrupts.requested, progress=progress,
+                                                 snapshot_every=snapshot_every)
     y, u = meas_log[:k_end], u_log[:k_end]
-    finite_u = np.ones(k_end, dtype=bool) if J.n_u == 0 else (np.abs(u[:, 0]) < math.inf) & (np.abs(u[:, -1]) < math.inf)
+    finite_u = np.ones(k_end, dtype=bool) if u.shape[1] == 0 else (np.abs(u[:, 0]) < math.inf) & (np.abs(u[:, -1]) < math.inf)
     if not (finite_u & (np.abs(y).max(axis=1, initial=0.0) < limit)).all():
         return None
     return k_end, snaps
