@@ -148,15 +148,35 @@ def table_robots(duration: float) -> None:
         print(f"   {path.stem:16s} {P.n_state + C.n_state:6d} {ref:10.2f} {auto:9.2f} {ref / auto:6.1f}")
 
 
+def marginal_per_step(model, engine: str, plant, controller, t1: float = 0.2, t2: float = 1.2,
+                      repeat: int = 3) -> tuple[float, float]:
+    """What one more step of ``simulate`` costs, set-up excluded [us]: the difference of the CPU times
+    (``time.process_time``: the machine is shared) of a ``t2`` and a ``t1`` run over their difference in
+    steps, each the best of ``repeat``; and the set-up (what the shorter run costs beyond its steps) [s]."""
+    import vdcgraph
+
+    def cpu(T: float) -> tuple[float, int]:
+        best, steps = np.inf, 0
+        for _ in range(repeat):
+            t0 = time.process_time()
+            r = vdcgraph.simulate(model, duration=T, engine=engine, plant=plant, controller=controller)
+            best, steps = min(best, time.process_time() - t0), r.t.size
+        return best, steps
+
+    (a, na), (b, nb) = cpu(t1), cpu(t2)
+    per = (b - a) / (nb - na)
+    return per * 1e6, a - per * na
+
+
 def table_links(links: list[int]) -> None:
     from vdcgraph import control
     from vdcgraph import plant as plant_mod
     from vdcgraph.analysis.stability import blas_threads
     from vdcgraph.description import load_robot_text
 
-    print("\n3. time per step against links (0.2 s runs, best of 3) [us/step]")
-    print(f"   {'links':>5s} {'states':>6s} {'build [s]':>9s} {'reference':>10s} {'structured':>10s} {'auto':>9s}"
-          f" {'x real time':>11s}")
+    print("\n3. time per step against links, one more step of simulate (CPU time, 1.2 s minus 0.2 s runs, best of 3) [us/step]")
+    print(f"   {'links':>5s} {'states':>6s} {'build [s]':>9s} {'reference':>10s} {'structured':>10s}"
+          f" {'set-up [s]':>10s} {'x real time':>11s}")
     rows = []
     for n in links:
         model = load_robot_text(chain_yaml(n), f"chain{n}.yaml")
@@ -164,16 +184,15 @@ def table_links(links: list[int]) -> None:
         with blas_threads(0):
             P, C = plant_mod.build_plant(model), control.build(model)
         build = time.perf_counter() - t0
-        ref = per_step(model, "reference", 0.2, plant=P, controller=C)
-        st = per_step(model, "structured", 0.2, plant=P, controller=C)
-        auto = per_step(model, "auto", 0.2, plant=P, controller=C)
-        rows.append((n, ref, st, auto))
-        print(f"   {n:5d} {P.n_state + C.n_state:6d} {build:9.2f} {ref:10.1f} {st:10.1f} {auto:9.1f}"
-              f" {1e3 / min(ref, st, auto):11.1f}")
+        ref, _ = marginal_per_step(model, "reference", P, C, repeat=1 if n >= 20 else 3)
+        st, setup = marginal_per_step(model, "structured", P, C)
+        rows.append((n, ref, st))
+        print(f"   {n:5d} {P.n_state + C.n_state:6d} {build:9.2f} {ref:10.1f} {st:10.1f} {setup:10.3f}"
+              f" {1e3 / st:11.1f}")
     if len(rows) > 1:
         x = np.log([r[0] for r in rows])
         big = [i for i, r in enumerate(rows) if r[0] >= 10]
-        for j, name in ((1, "reference"), (2, "structured"), (3, "auto")):
+        for j, name in ((1, "reference"), (2, "structured")):
             y = np.log([r[j] for r in rows])
             k = np.polyfit(x, y, 1)[0]
             k10 = np.polyfit(x[big], y[big], 1)[0] if len(big) > 1 else float("nan")

@@ -88,8 +88,9 @@ def simulate(
         ``realtime``), else the reference loop. ``"reference"``: the loop one sample at a time, the
         definition (what the stored references of tests/test_one_path_reference.py were made with).
         ``"lifted"``: the linear closed loop as one LTI map stepped in blocks
-        (:mod:`vdcgraph.simulation.lifted`); ``"structured"``: the reference sample with the controller's
-        matrix sparse (long chains). Both give the reference results to round-off, as amplified by the
+        (:mod:`vdcgraph.simulation.lifted`); ``"structured"``: the plant's response batched over blocks of
+        samples in its modal basis, the controller's matrix sparse, compiled
+        (:mod:`vdcgraph.simulation.modal_blocks`; long chains). Both give the reference results to round-off, as amplified by the
         closed loop (tests/simulation/test_lifted.py), and are an error where they do not apply.
         A fast run that trips the divergence guard is run again by the reference loop.
 
