@@ -7,7 +7,8 @@ Prints four tables:
    engine), and the 0.5 s open-loop run of the Exudyn reference beam (tests/data/exudyn_system1_force_zoh.md);
    best of 5 wall times, with the loop's microseconds per step from ``summary.json``;
 2. microseconds per step of every bundled small-motion robot, reference against lifted engine (10 s runs);
-3. time per step against the number of links (chains of 0.75 m System I links, built here, chain10's gains),
+3. time per step against the number of links (chains of 0.75 m System I links, built here, chain10's gains with
+   the jet cutoff of :func:`jet_cutoff`),
    reference and structured engines, with the exponent fitted over 1, 2, 5, 10, 20, 40 links;
 4. ``stability`` time and peak memory per robot and per chain (dense eigenproblem; refused above
    MAX_CLOSED_LOOP_STATES).
@@ -61,8 +62,18 @@ r.save(sys.argv[2])
 """
 
 
+def jet_cutoff(n: int) -> float:
+    """The jet filter's cutoff for a chain of n links [Hz]: chain10's 5 Hz up to ten links, 1000 / n^2 beyond
+    (2.5 Hz at 20 links, 0.625 Hz at 40). With chain10's 5 Hz the loop is unstable beyond ten links (20 links:
+    spectral radius 1.0111, plant modes near 142 Hz); `stability` certifies this rule at 10, 20 and 40 links
+    (at 40 links 1.25 Hz still leaves a slow pair at 1 + 4.6e-8, growing the faster the higher the feedback
+    gains; docs/speed.md)."""
+    return min(5.0, 1000.0 / (n * n))
+
+
 def chain_yaml(n: int) -> str:
-    """n flexible 0.75 m System I links and n - 1 actuated joints on a free base, chain10's gains."""
+    """n flexible 0.75 m System I links and n - 1 actuated joints on a free base, chain10's gains with the jet
+    cutoff of :func:`jet_cutoff`."""
     subs = ["  base: {type: base, actuation: free, k_fB: 1.0, k_mB: 0.5}"]
     conns, prev = [], "base.T"
     for i in range(1, n + 1):
@@ -81,7 +92,7 @@ def chain_yaml(n: int) -> str:
         "schema_version: 1", f"name: chain{n}", "subsystems:", *subs, "connections:", *conns,
         "task:", "  end_effector: tip",
         "  trajectory: {type: rest_to_rest, distance: 0.1, duration: 5.0, start: 0.0}",
-        "controller:", "  type: vdc", "  propagation: series", "  series_order: 2", "  jet_cutoff: 5.0",
+        "controller:", "  type: vdc", "  propagation: series", "  series_order: 2", f"  jet_cutoff: {jet_cutoff(n):g}",
         "  base_force_law: velocity", "  base_damper: {type: filtered, order: 4, cutoff: 10.0}",
         "plant: {elements: 20, flexible_modes: all, zeta: 0.002}", "simulation: {dt: 1e-3, duration: 1.0}", ""])
 
