@@ -1,4 +1,4 @@
-"""The lifted engine (the linear closed loop as one LTI map, stepped in blocks) against the reference loop.
+"""The lifted and the modal-block (structured) engines against the reference loop.
 
 "Agree to round-off" is measured against the loop's own sensitivity to round-off: the same reference loop
 with its controller matrix perturbed by one unit in the last place moves the results by ``pert``; the lifted
@@ -30,13 +30,14 @@ def _rel(a, b) -> float:
 
 
 @pytest.mark.slow
+@pytest.mark.parametrize("engine", ["lifted", "structured"])
 @pytest.mark.parametrize("name", SMALL_MOTION)
-def test_lifted_agrees_with_the_reference_loop_to_round_off(name):
+def test_lifted_agrees_with_the_reference_loop_to_round_off(name, engine):
     model = vdcgraph.load_robot(ROBOTS / f"{name}.yaml")
     P, C = plant_mod.build_plant(model), control.build(model)
     T = 0.3 if name == "chain10" else 1.0
     ref = vdcgraph.simulate(model, duration=T, plant=P, controller=C, engine="reference")
-    lifted = vdcgraph.simulate(model, duration=T, plant=P, controller=C, engine="lifted")
+    lifted = vdcgraph.simulate(model, duration=T, plant=P, controller=C, engine=engine)
     M = C.M * (1.0 + np.finfo(float).eps * np.random.default_rng(1).standard_normal(C.M.shape))
     Cp = dataclasses.replace(C, M=M, _z=np.zeros(M.shape[1]), _out=np.zeros(M.shape[0]))
     pert = vdcgraph.simulate(model, duration=T, plant=P, controller=Cp, engine="reference")
