@@ -63,7 +63,9 @@ class ModalBlocks:
     d: NDArray[np.float64]       # (L, n_modes)  (B3)
     Hflat: NDArray[np.float64]   # ((L - 1) n_S, n_in) the Markov terms H_0, H_1, ... stacked
     GT: NDArray[np.float64]      # (n_in, n_modes)
-    Mser: Any                    # CSR (ns + n_u, ns + n_y)
+    Mser: Any                    # CSR (ns, ns + n_y): the controller's state rows
+    Du: NDArray[np.float64]      # (n_u, n_cu): its command rows on the columns cu they touch
+    cu: NDArray[np.int64]
     Mr: Any                      # CSR (ns + n_u, n_r)
     Mlog: Any                    # CSR (n_log, ns + n_y + n_r)
     n_state_ctrl: int
@@ -140,11 +142,14 @@ def modal_blocks(plant: Any, controller: Any, load_G: NDArray[np.float64] | None
     H = np.stack([PhiS @ (c[m][:, None] * G) for m in range(max(L - 1, 1))])
     ns = int(controller.n_state)
     cut = ns + n_u
+    Mu = M[ns:cut, : ns + n_y]
+    cu = np.flatnonzero(np.any(Mu != 0.0, axis=0)).astype(np.int64)
     return ModalBlocks(
         L=int(L), PhiST=np.ascontiguousarray(PhiS.T), Cz=sparse.csr_matrix(asm.Cz[:, S]),
         P11=P[0].copy(), P12=P[1].copy(), P21=P[2].copy(), P22=P[3].copy(), c=np.ascontiguousarray(c),
         d=np.ascontiguousarray(d), Hflat=np.ascontiguousarray(H.reshape(-1, G.shape[1])),
-        GT=np.ascontiguousarray(G.T), Mser=sparse.csr_matrix(M[:cut, : ns + n_y]),
+        GT=np.ascontiguousarray(G.T), Mser=sparse.csr_matrix(M[:ns, : ns + n_y]),
+        Du=np.ascontiguousarray(Mu[:, cu]), cu=cu,
         Mr=sparse.csr_matrix(M[:cut, ns + n_y :]), Mlog=sparse.csr_matrix(M[cut:]), n_state_ctrl=ns,
         n_meas=n_y, n_u=n_u, n_load=n_d)
 
@@ -212,7 +217,7 @@ def run(mb: ModalBlocks, x: NDArray[np.float64], s: NDArray[np.float64], ref: ND
         Xs = np.empty((nb if snap_here else 0, 2 * nm))
         So = np.empty((w if snap_here else 0, ns))
         run_blocks(nb, L, q, qd, s, mb.PhiST, cz.indptr, cz.indices, cz.data, mb.P11, mb.P12, mb.P21, mb.P22,
-                   mb.c, mb.d, mb.Hflat, mb.GT, ms.indptr, ms.indices, ms.data, mr.indptr, mr.indices, mr.data,
+                   mb.c, mb.d, mb.Hflat, mb.GT, ms.indptr, ms.indices, ms.data, mb.Du, mb.cu, mr.indptr, mr.indices, mr.data,
                    ml.indptr, ml.indices, ml.data, R[:w], Nz, D, Y[:w], Vo[:w], Lo[:w], So, Xs)
         meas_log[k0:k1] = Y[:m]
         u_log[k0:k1] = Vo[:m, :nu]

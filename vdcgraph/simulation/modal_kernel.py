@@ -38,14 +38,17 @@ def run_blocks(nb: int, L: int, q: NDArray[np.float64], qd: NDArray[np.float64],
                cz_val: NDArray[np.float64], P11: NDArray[np.float64], P12: NDArray[np.float64],
                P21: NDArray[np.float64], P22: NDArray[np.float64], c: NDArray[np.float64], d: NDArray[np.float64],
                Hflat: NDArray[np.float64], GT: NDArray[np.float64], m_ptr: NDArray[np.int32],
-               m_idx: NDArray[np.int32], m_val: NDArray[np.float64], r_ptr: NDArray[np.int32],
+               m_idx: NDArray[np.int32], m_val: NDArray[np.float64], Du: NDArray[np.float64],
+               cu: NDArray[np.int64], r_ptr: NDArray[np.int32],
                r_idx: NDArray[np.int32], r_val: NDArray[np.float64], l_ptr: NDArray[np.int32],
                l_idx: NDArray[np.int32], l_val: NDArray[np.float64], refs: NDArray[np.float64],
                noise: NDArray[np.float64], dload: NDArray[np.float64], y_out: NDArray[np.float64],
                v_out: NDArray[np.float64], log_out: NDArray[np.float64], s_out: NDArray[np.float64],
                x_starts: NDArray[np.float64]) -> None:
     """March ``nb`` blocks of ``L`` samples of (B1)-(B3) (:mod:`vdcgraph.simulation.modal_blocks`); ``q``,
-    ``qd``, ``s`` advance in place. ``m_*`` is the CSR of ``M[:ns+n_u, :ns+n_y]``, ``r_*`` of ``M[:ns+n_u, ns+n_y:]``
+    ``qd``, ``s`` advance in place. ``m_*`` is the CSR of ``M[:ns, :ns+n_y]`` (the controller's state rows),
+    ``Du`` the command rows ``M[ns:ns+n_u, cu]`` on the columns ``cu`` they touch (dense: a third of them are
+    nonzero, and a dense product vectorizes), ``r_*`` of ``M[:ns+n_u, ns+n_y:]``
     (the reference's columns), ``l_*`` of the log rows ``M[ns+n_u:]``. Rows ``k`` of ``refs``, ``noise``,
     ``dload`` (external loads) are the chunk's samples; ``y_out``, ``v_out`` (``[u; d]``), ``log_out`` are
     written, and when they have rows ``s_out[k]`` (the controller state sample k starts from) and
@@ -57,9 +60,11 @@ def run_blocks(nb: int, L: int, q: NDArray[np.float64], qd: NDArray[np.float64],
     nin = GT.shape[0]
     nu = nin - dload.shape[1]
     nrow = m_ptr.size - 1
+    ncu = cu.size
+    zu = np.empty(ncu)
     nr = refs.shape[1]
     ZT = np.empty((ns + ny + nr, L))  # the block's controller inputs [s; y; r], one column per sample
-    RT = np.empty((nrow, L))          # the reference's part of [s+; u]
+    RT = np.empty((ns + nu, L))       # the reference's part of [s+; u]
     LT = np.empty((log_out.shape[1], L))
     keep_s = s_out.shape[0] > 0
     Q = np.empty((L, nm))
@@ -98,7 +103,7 @@ def run_blocks(nb: int, L: int, q: NDArray[np.float64], qd: NDArray[np.float64],
                 ZT[r, j] = s[r]
             if keep_s:
                 s_out[k] = s
-            for r in range(nrow):  # [s+; u] = M[:, (s, y)] [s; y] + M[:, r] r (four partial sums)   (B2)
+            for r in range(nrow):  # s+ = M[s, (s, y)] [s; y] + M[s, r] r (four partial sums)       (B2)
                 a0 = 0.0
                 a1 = 0.0
                 a2 = 0.0
@@ -115,12 +120,16 @@ def run_blocks(nb: int, L: int, q: NDArray[np.float64], qd: NDArray[np.float64],
                 while p < p1:
                     a0 += m_val[p] * z[m_idx[p]]
                     p += 1
-                acc = RT[r, j] + ((a0 + a1) + (a2 + a3))
-                if r < ns:
-                    s[r] = acc
-                else:
-                    V[j, r - ns] = acc
-                    v_out[k, r - ns] = acc
+                s[r] = RT[r, j] + ((a0 + a1) + (a2 + a3))
+            for i in range(ncu):  # u = M[u, (s, y)] [s; y] + M[u, r] r
+                zu[i] = z[cu[i]]
+            for r in range(nu):
+                acc = 0.0
+                for i in range(ncu):
+                    acc += Du[r, i] * zu[i]
+                acc += RT[ns + r, j]
+                V[j, r] = acc
+                v_out[k, r] = acc
             for r in range(nu, nin):
                 V[j, r] = dload[k, r - nu]
                 v_out[k, r] = V[j, r]
