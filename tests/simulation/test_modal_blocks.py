@@ -23,6 +23,7 @@ def _rel(a, b) -> float:
                for k in a.series)
 
 
+@pytest.mark.slow
 def test_agrees_with_the_reference_loop_with_noise_loads_and_snapshots(robot_variant):
     model = robot_variant("two_link_arm.yaml", extra=LOADED)
     P, C = plant_mod.build_plant(model), control.build(model)
