@@ -11,6 +11,21 @@ ROBOTS = ROOT / "robots"
 DATA = Path(__file__).resolve().parent / "data"
 
 
+def pytest_configure(config: pytest.Config) -> None:
+    """The compiled-model cache of every command run by the tests (in this process and in subprocesses) is a
+    fresh folder of this session's, never the user's (vdcgraph/simulation/cache.py)."""
+    import os
+    import tempfile
+
+    os.environ["VDCGRAPH_CACHE_DIR"] = config._vdcgraph_cache = tempfile.mkdtemp(prefix="vdcgraph-test-cache-")
+
+
+def pytest_unconfigure(config: pytest.Config) -> None:
+    import shutil
+
+    shutil.rmtree(getattr(config, "_vdcgraph_cache", ""), ignore_errors=True)
+
+
 @pytest.fixture
 def robot_variant(tmp_path: Path):
     """Write a copy of a bundled robot with text replacements applied; returns the loaded model."""

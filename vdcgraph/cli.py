@@ -433,6 +433,9 @@ def _simulate_args(p: argparse.ArgumentParser) -> None:
     _robot_arg(p)
     p.add_argument("--duration", type=float, metavar="T", help="simulated time [s] (default: the file's simulation.duration)")
     p.add_argument("--out", metavar="DIR", help="output folder (default: runs/<robot name>)")
+    p.add_argument("--format", choices=("csv", "npz"), default="csv",
+                   help="timeseries.csv (default: text, 12 significant digits) or timeseries.npz (numpy's "
+                        "archive, one exact array per column: 10x faster to write for long runs)")
     _force_arg(p)
     p.add_argument("--plant-modes", metavar="all|K",
                    help="override plant.flexible_modes: 'all' for the converged plant, or keep K flexible modes")
@@ -591,7 +594,7 @@ def _flags(args: argparse.Namespace, **names: str) -> list[str]:
             if getattr(args, attr, None) is not None]
 
 
-RUN_FILES = ("summary.json", "timeseries.csv", "columns.csv", "robot.yaml")
+RUN_FILES = ("summary.json", "timeseries.csv", "timeseries.npz", "columns.csv", "robot.yaml")
 """What ``simulate`` writes into its folder (``--force`` to overwrite an earlier run's)."""
 
 
@@ -615,9 +618,11 @@ def summary_text(s: dict[str, Any], name: str, out: Any) -> str:
     "simulate",
     help="run the closed loop (or open loop) and write timeseries.csv and summary.json",
     description="Run the robot's controller against the finite-element plant at the control period.\n"
-                "Writes DIR/timeseries.csv (one column per signal), DIR/columns.csv (each column's meaning\n"
-                "and unit; docs/outputs.md), DIR/robot.yaml and DIR/summary.json. An earlier run's files in\n"
-                "DIR are not overwritten without --force.\n"
+                "Writes DIR/timeseries.csv (one column per signal; timeseries.npz with --format npz),\n"
+                "DIR/columns.csv (each column's meaning and unit; docs/outputs.md), DIR/robot.yaml and\n"
+                "DIR/summary.json. An earlier run's files in DIR are not overwritten without --force.\n"
+                "A robot compiled before is loaded from the cache (VDCGRAPH_CACHE_DIR, else\n"
+                "$XDG_CACHE_HOME/vdcgraph; VDCGRAPH_CACHE=0 turns it off; docs/speed.md).\n"
                 "Exit status: 0 done, 2 bad input, 3 diverged (the files keep what was computed), 130/143\n"
                 "interrupted (the files keep what was computed).",
     configure=_simulate_args,
@@ -626,13 +631,25 @@ def _simulate(args: argparse.Namespace) -> int:
     from pathlib import Path
 
     from vdcgraph import interrupts
+    from vdcgraph.description.loader import recording_reads
     from vdcgraph.files import prepare_out_dir
-    from vdcgraph.graph.load import load_robot
-    from vdcgraph.simulation import simulate
+    from vdcgraph.simulation import cache, simulate
+    from vdcgraph.simulation.runner import build_loop
 
-    model = load_robot(args.file)
-    model = apply_overrides(model, _overrides(args),
-                            _flags(args, duration="--duration", plant_modes="--plant-modes"))
+    # A robot compiled before (same bytes, overrides, versions) comes from the cache (simulation/cache.py):
+    # no networkx, no scipy, no eigenproblem. Else it is compiled here, and kept once its plant is built.
+    changes = _overrides(args)
+    reads: dict[str, str] = {}
+    cached = cache.load(args.file, changes)
+    plant = controller = None
+    if cached is not None:
+        model, plant, controller = cached
+    else:
+        from vdcgraph.graph.load import load_robot
+
+        with recording_reads(reads):
+            model = load_robot(args.file)
+            model = apply_overrides(model, changes, _flags(args, duration="--duration", plant_modes="--plant-modes"))
     _check_spawn(args)
     # Checked (and created) before the run, so that an unusable folder costs nothing computed.
     flag = "--out" if args.out else "the default output folder"
@@ -643,20 +660,21 @@ def _simulate(args: argparse.Namespace) -> int:
 
     # With a --rerun* flag the run is streamed as it is computed (a block at least every 0.25 s of wall time):
     # the viewer shows the beams while they move, and an interrupted run leaves its recording so far.
-    plant = controller = live = session = None
+    live = session = None
     # From here until the files are saved, a first SIGINT/SIGTERM only asks the run to stop at its next
     # step (before the first one if the plant is still being built); what was computed is saved whole,
     # and streamed whole.
     try:
         with interrupts.polling():
+            if plant is None:
+                # Built here, before a viewer or a gRPC server starts in this process (with a --rerun* flag):
+                # Rerun's server reserves much address space, and under a memory limit a later import of a
+                # compiled module would fail half-way through the run.
+                with recording_reads(reads):
+                    plant, controller = build_loop(model)
+                if interrupts.requested() is None:
+                    cache.save(args.file, changes, model, plant, controller, reads)
             if _rerun_enabled(args):
-                # The plant and the controller (and what they import) are built before a viewer or a gRPC
-                # server starts in this process: Rerun's server reserves much address space, and under a
-                # memory limit a later import of a compiled module would fail half-way through the run.
-                from vdcgraph import control
-                from vdcgraph import plant as plant_mod
-
-                plant, controller = plant_mod.build_plant(model), control.build(model)
                 import vdcgraph.analysis.audit_live  # noqa: F401  (the live flows' imports, likewise)
                 from vdcgraph.viz import rerun_log
 
@@ -670,7 +688,7 @@ def _simulate(args: argparse.Namespace) -> int:
             finally:
                 if progress is not None:
                     progress.close()
-            result.save(out)
+            result.save(out, format=args.format)
     except BaseException:
         if session is not None:
             session.close()  # the file keeps every block logged before the failure

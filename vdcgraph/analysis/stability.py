@@ -20,7 +20,6 @@ from dataclasses import asdict, dataclass, field
 from typing import TYPE_CHECKING, Any
 
 import numpy as np
-import scipy.linalg
 from numpy.typing import NDArray
 
 from vdcgraph.description.limits import MAX_CLOSED_LOOP_STATES
@@ -181,6 +180,8 @@ def _structural(A: NDArray[np.float64], lam: NDArray[np.complex128], n_plant: in
     M[n_plant:, :] -= np.eye(n - n_plant)
     norms = np.linalg.norm(M, axis=0)
     norms[norms == 0.0] = 1.0
+    import scipy.linalg  # here, not at import: simulate imports this module (blas_threads)
+
     sv = scipy.linalg.svdvals(M / norms)
     k = int(np.sum(sv < 1e-10 * sv[0])) + (M.shape[1] - sv.size if M.shape[1] > sv.size else 0)
     return set(cluster[: min(k, len(cluster))])
@@ -249,6 +250,8 @@ def _certify(model: Any, P: Any, C: Any, t0: float, top: int, n_flexible: int) -
         raise ConfigError(f"{model.source_path or model.name}: one sample of the closed loop from a unit state "
                           "overflows doubles: parameters this extreme diverge at once and cannot be analysed "
                           "(simulate shows the divergence)")
+    import scipy.linalg
+
     lam, vl, vr = scipy.linalg.eig(A, left=True, right=True)
     part = np.abs(vl.conj() * vr)
     part /= np.maximum(part.sum(axis=0, keepdims=True), 1e-300)

@@ -42,7 +42,6 @@ import math
 from dataclasses import dataclass, field
 
 import numpy as np
-import scipy.linalg
 from numpy.typing import NDArray
 
 __all__ = ["JetFilter", "bessel_closed_form", "bessel_denominator", "jet_filter"]
@@ -251,6 +250,8 @@ def jet_filter(order: int, cutoff: float, dT: float) -> JetFilter:
     aug = np.zeros((m + 1, m + 1))
     aug[:m, :m] = A
     aug[:m, m] = B
+    import scipy.linalg  # here, not at import: a cached model (vdcgraph.simulation.cache) never needs scipy
+
     E = scipy.linalg.expm(aug * dT)
     Ad = np.ascontiguousarray(E[:m, :m])
     Bd = np.ascontiguousarray(E[:m, m])

@@ -10,7 +10,8 @@ from __future__ import annotations
 
 import hashlib
 import re
-from collections.abc import Mapping
+from collections.abc import Iterator, Mapping
+from contextlib import contextmanager
 from dataclasses import dataclass, field, replace
 from pathlib import Path
 from typing import Any
@@ -33,6 +34,7 @@ __all__ = [
     "bundled_robots",
     "decode_source",
     "read_bytes_limited",
+    "recording_reads",
     "read_description",
     "read_source",
     "source_hash",
@@ -175,6 +177,21 @@ MAX_FILE_BYTES = 1024 * 1024
 robot and bounds what the YAML parser and the error messages ever hold."""
 
 
+_READ_LOGS: list[dict[str, str]] = []  # the open recording_reads() logs
+
+
+@contextmanager
+def recording_reads(log: dict[str, str]) -> Iterator[dict[str, str]]:
+    """Record into ``log`` (resolved path -> SHA-256 of its bytes) every file :func:`read_bytes_limited` reads
+    meanwhile: the robot file and the CSV signals it names, whose contents a compiled model depends on
+    (what :mod:`vdcgraph.simulation.cache` checks before it reuses one)."""
+    _READ_LOGS.append(log)
+    try:
+        yield log
+    finally:
+        _READ_LOGS.remove(log)
+
+
 def read_bytes_limited(path: Path, display: str, limit: int = MAX_FILE_BYTES, what: str = "file") -> bytes:
     """The bytes of a regular file of at most ``limit`` bytes, or a one-line ConfigError.
 
@@ -206,6 +223,10 @@ def read_bytes_limited(path: Path, display: str, limit: int = MAX_FILE_BYTES, wh
         os.close(fd)
     if len(data) > limit:
         raise ConfigError(f"{display}: is more than {limit} bytes; a {what} is at most {limit} bytes")
+    if _READ_LOGS:
+        digest = hashlib.sha256(data).hexdigest()
+        for log in _READ_LOGS:
+            log[str(Path(path).resolve())] = digest
     return data
 
 

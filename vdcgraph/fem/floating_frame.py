@@ -22,7 +22,6 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
-import scipy.linalg
 from numpy.typing import NDArray
 
 from vdcgraph.fem.hermite import field_matrix, hermite_basis, link_matrices
@@ -100,6 +99,8 @@ def clamped_modes(rho: float, EI: float, length: float, n_elements: int, n_modes
     M, K = link_matrices(rho, EI, length, n_el)
     # Clamp node 0 (w(0) = w'(0) = 0 in the tangent frame).
     M, K = M[2:, 2:], K[2:, 2:]
+    import scipy.linalg  # here, not at import: a cached model (vdcgraph.simulation.cache) never needs scipy
+
     lam, V = scipy.linalg.eigh(K, M)
     k = V.shape[1] if n_modes is None else min(int(n_modes), V.shape[1])
     lam, V = lam[:k], V[:, :k]

@@ -6,10 +6,13 @@ parent -> child is a cut, carrying ``cut`` (its index), ``upstream_port`` and ``
 
 from __future__ import annotations
 
-import networkx as nx
+from typing import TYPE_CHECKING
 
 from vdcgraph.description.loader import RobotDescription
 from vdcgraph.description.schema import INVALID, Context
+
+if TYPE_CHECKING:  # imported where a graph is built: a cached model (vdcgraph.simulation.cache) needs no networkx
+    import networkx as nx
 
 __all__ = ["build_graph", "check_tree"]
 
@@ -20,6 +23,8 @@ def _a(word: str) -> str:
 
 def build_graph(desc: RobotDescription) -> nx.DiGraph:
     """The DiGraph of a description whose subsystems and connections were checked one by one."""
+    import networkx as nx
+
     g = nx.DiGraph(name=desc.name)
     for i, s in enumerate(desc.subsystems):
         g.add_node(s.name, index=i, type=s.type.name if s.type is not None else None, params=s.params)
@@ -31,6 +36,8 @@ def build_graph(desc: RobotDescription) -> nx.DiGraph:
 
 def _check_inertia(desc: RobotDescription, g: nx.DiGraph, ctx: Context) -> None:
     """A subsystem that adds plant coordinates (a free base, an unlocked joint) needs inertia below it."""
+    import networkx as nx
+
     entries = {s.name: s for s in desc.subsystems}
     for s in desc.subsystems:
         t = s.type
@@ -51,6 +58,8 @@ def check_tree(desc: RobotDescription, g: nx.DiGraph, ctx: Context) -> None:
     graph); no root at all; cycles; required tip ports left free; a must-be-leaf type with children.
     Assumes each port is used at most once (checked by the loader), so every in-degree is <= 1.
     """
+    import networkx as nx
+
     n_errors = len(ctx.errors)
     entries = {s.name: s for s in desc.subsystems}
     root_types = sorted({s.type.name for s in desc.subsystems if s.type.root != "never"}) or ["base"]

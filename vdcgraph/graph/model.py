@@ -12,9 +12,8 @@ from __future__ import annotations
 import dataclasses
 from collections.abc import Mapping
 from dataclasses import dataclass, field
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
-import networkx as nx
 import numpy as np
 
 from vdcgraph.description.damping import PlantSet as _empty_plant_set
@@ -32,6 +31,9 @@ from vdcgraph.description.sections import (
 )
 from vdcgraph.description.yaml_source import from_python
 from vdcgraph.errors import ConfigError
+
+if TYPE_CHECKING:  # imported where a graph is made: a cached model (vdcgraph.simulation.cache) needs no networkx
+    import networkx as nx
 
 __all__ = ["SECTION_NAMES", "Cut", "Model", "SubsystemSpec", "compile_description"]
 
@@ -177,6 +179,8 @@ class Model:
 
     def graph(self) -> nx.DiGraph:
         """A fresh networkx DiGraph parent -> child (nodes by name; for describe and analysis only)."""
+        import networkx as nx
+
         g = nx.DiGraph(name=self.name)
         for s in self.subsystems:
             g.add_node(s.name, index=s.index, type=s.type, params=s.params)
@@ -337,6 +341,8 @@ def _merge(base: dict[str, Any], change: Mapping[str, Any]) -> dict[str, Any]:
 
 def compile_description(desc: RobotDescription, g: nx.DiGraph) -> Model:
     """Compile a description that passed every check (and its graph from ``build_graph``)."""
+    import networkx as nx
+
     index = {s.name: i for i, s in enumerate(desc.subsystems)}
     parent = [-1] * len(desc.subsystems)
     base_cut = [-1] * len(desc.subsystems)

@@ -11,7 +11,6 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
-import scipy.linalg
 from numpy.typing import NDArray
 
 __all__ = ["Modes", "ZOH", "modes", "zoh"]
@@ -46,6 +45,8 @@ def modes(M: NDArray[np.float64], K: NDArray[np.float64], n_rigid: int | None = 
     eigenvectors are re-orthonormalized (in the M inner product) and the flexible ones made M-orthogonal to
     them, so that a flexible mode carries no momentum to round-off.
     """
+    import scipy.linalg  # here, not at import: a cached model (vdcgraph.simulation.cache) never needs scipy
+
     lam, Phi = scipy.linalg.eigh(K, M)
     if n_rigid is None:
         tol = 1e4 * np.finfo(float).eps * max(float(lam[-1]), 1.0)
@@ -123,6 +124,8 @@ def zoh(omega: NDArray[np.float64], zeta: NDArray[np.float64], G: NDArray[np.flo
     dt : float
         Hold period [s].
     """
+    import scipy.linalg
+
     n = omega.size
     a = np.zeros((4, n))
     gamma = np.zeros((2, n))

@@ -18,7 +18,6 @@ from dataclasses import dataclass
 
 import numpy as np
 from numpy.typing import NDArray
-from scipy.linalg import lapack
 
 __all__ = ["OscillatorStep", "oscillator_step", "split_modes"]
 
@@ -135,6 +134,9 @@ def split_modes(M: NDArray[np.float64], k_elastic: NDArray[np.float64], n_rigid:
     K^-1/2 Ms K^-1/2: the flexibility form, accurate relative to the lowest (most important) mode. A
     flexible mode's rigid part is -M_rr^-1 M_re psi (it is M-orthogonal to every rigid motion).
     """
+    # here, not at import: a cached model (vdcgraph.simulation.cache) never needs scipy
+    from scipy.linalg import lapack
+
     n = M.shape[0]
     r = int(n_rigid)
     Phi = np.zeros((n, n))

@@ -26,7 +26,7 @@ from vdcgraph.simulation.result import SimulationResult
 if TYPE_CHECKING:
     from vdcgraph.graph.model import Model
 
-__all__ = ["LiveRun", "simulate"]
+__all__ = ["LiveRun", "build_loop", "simulate"]
 
 # A measured deflection beyond this many robot lengths is an explosion, not a motion.
 _EXPLODE_LENGTHS = 1.0e3
@@ -126,6 +126,23 @@ def simulate(
                          realtime=realtime, engine=engine)
 
 
+def build_loop(model: Model, engine: str = "auto", plant: Any = None, controller: Any = None) -> tuple[Any, Any]:
+    """The plant and the controller :func:`simulate` runs with ``engine`` (``plant``/``controller`` when given).
+
+    The plant's eigenproblem and its many 3x3 exponentials are small BLAS work that OpenBLAS's threads slow
+    down on a busy machine (system1_robust, load ~10 on 2 cores: 0.9-1.1 s -> 2 ms): they are built on one
+    thread, except for the reference engine, which keeps the default threads: its results are the stored
+    references of tests/test_one_path_reference.py to 1e-10, and chain10's move by more than that with the
+    thread count.
+    """
+    from vdcgraph.analysis.stability import blas_threads
+
+    with blas_threads(0 if engine != "reference" else 10**9):
+        P = plant if plant is not None else plant_mod.build_plant(model)
+        C = controller if controller is not None else control.build(model)
+    return P, C
+
+
 def _simulate(model: Any, duration: float | None, *, progress: Callable[[int, int], None] | None,
               snapshot_every: int | None, plant: Any, controller: Any, ideal_sensors: bool,
               observer: Callable[[int, np.ndarray, np.ndarray, np.ndarray, np.ndarray], None] | None,
@@ -136,16 +153,7 @@ def _simulate(model: Any, duration: float | None, *, progress: Callable[[int, in
         raise ConfigError(f"duration must be finite, > 0 and at most {MAX_STEPS} steps of dt = {dt:g} s "
                           f"(got {T:g} s)")
     n = int(steps(T, dt))
-    from vdcgraph.analysis.stability import blas_threads
-
-    # The plant's eigenproblem and its many 3x3 exponentials are small BLAS work that OpenBLAS's threads slow
-    # down on a busy machine (system1_robust, load ~10 on 2 cores: 0.9-1.1 s -> 2 ms). The reference engine keeps
-    # the default threads:
-    # its results are the stored references of tests/test_one_path_reference.py to 1e-10, and chain10's move
-    # by more than that with the thread count.
-    with blas_threads(0 if engine != "reference" else 10**9):
-        P = plant if plant is not None else plant_mod.build_plant(model)
-        C = controller if controller is not None else control.build(model)
+    P, C = build_loop(model, engine, plant, controller)
     t = np.arange(n) * dt
     ref = C.reference(t)
     names = control.log_names(C)
