@@ -80,3 +80,21 @@ def test_progress_bar_draws_each_state_once_and_ends_its_line():
     bar.close()
     text = out.getvalue()
     assert text.count("100.0 %") == 1 and text.count("50.5 %") == 1 and text.endswith("\n")
+
+
+def test_format_npz_writes_the_columns_of_the_csv_as_exact_doubles(tmp_path):
+    args = ["simulate", "system1_robust", "--duration", "0.2", "--quiet"]
+    assert main([*args, "--out", str(tmp_path / "csv")]) == 0
+    assert main([*args, "--out", str(tmp_path / "npz"), "--format", "npz"]) == 0
+    assert not (tmp_path / "npz" / "timeseries.csv").exists()
+    header = (tmp_path / "csv" / "timeseries.csv").read_text().splitlines()[0].split(",")
+    text = np.loadtxt(tmp_path / "csv" / "timeseries.csv", delimiter=",", skiprows=1)
+    with np.load(tmp_path / "npz" / "timeseries.npz", allow_pickle=False) as z:
+        assert z.files == header
+        for j, name in enumerate(header):
+            exact = z[name]
+            assert exact.dtype == np.float64 and exact.shape == (text.shape[0],)
+            # the CSV is the archive's doubles to 12 significant digits
+            np.testing.assert_allclose(text[:, j], exact, rtol=6e-12, atol=1e-300)
+    # an earlier run's archive is not overwritten without --force
+    assert main([*args, "--out", str(tmp_path / "npz"), "--format", "npz"]) == 2

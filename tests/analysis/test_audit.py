@@ -272,3 +272,23 @@ def test_damping_paths_are_an_active_term_of_the_base_port():
     # without the paths' booking the law's identity would be off by d, beyond its warn tolerance (1e-2): a fail
     d = np.abs(result.series["damping.f_B"]).max()
     assert d > 2 * TOLERANCES["base_law"]["warn"] * np.abs(result.series["f_B"] - result.series["f_Br"] - result.series["damping.f_B"]).max()
+
+
+@pytest.mark.slow
+def test_a_run_saved_as_npz_is_audited_like_a_csv_one(tmp_path):
+    model = vdcgraph.load_robot("system1_robust").with_overrides(simulation={"duration": 0.3})
+    run = tmp_path / "run"
+    result = vdcgraph.simulate(model)
+    result.save(run, format="npz")
+    assert (run / "timeseries.npz").is_file() and not (run / "timeseries.csv").exists()
+    r = audit_run_dir(run, mesh_study=False)
+    assert r.meta["saved_engine"] == result.summary["engine"] and 0.0 <= r.meta["engine_gap"] < 1e-6
+    with np.load(run / "timeseries.npz") as z:
+        cols = {k: z[k].copy() for k in z.files}
+    cols["tip_error"][7] += 1e-3
+    np.savez(run / "timeseries.npz", **cols)
+    with pytest.raises(ConfigError, match="differs from the re-run"):
+        audit_run_dir(run, mesh_study=False)
+    (run / "timeseries.npz").write_bytes(b"PK\x03\x04 not a zip")
+    with pytest.raises(ConfigError, match="is not the archive simulate --format npz writes"):
+        audit_run_dir(run, mesh_study=False)

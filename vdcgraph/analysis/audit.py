@@ -892,6 +892,8 @@ def audit_run_dir(run_dir: str | Path, *, mesh_study: bool = True) -> AuditRepor
 
     d = Path(run_dir)
     files = {n: d / n for n in ("robot.yaml", "summary.json", "timeseries.csv")}
+    if not files["timeseries.csv"].exists() and (d / "timeseries.npz").is_file():  # simulate --format npz
+        files["timeseries.csv"] = d / "timeseries.npz"
     missing = [n for n, p in files.items() if not p.is_file()]
     if missing:
         raise ConfigError(f"{d}: not a saved run (missing {', '.join(missing)})")
@@ -968,7 +970,8 @@ def _read_summary(path: Path) -> dict[str, Any]:
 
 
 def _read_csv(path: Path, model: Any) -> tuple[list[str], np.ndarray]:
-    """The header and the rows of a saved timeseries.csv, refused in one line if it is not one."""
+    """The header and the rows of a saved timeseries.csv (or timeseries.npz), refused in one line if it is not
+    one."""
     import os
     import stat
 
@@ -976,6 +979,21 @@ def _read_csv(path: Path, model: Any) -> tuple[list[str], np.ndarray]:
 
     st = os.stat(path)
     n = steps(model.simulation.duration, model.simulation.dt)
+    if path.suffix == ".npz":
+        limit = int(n * 8 * 400) + (1 << 20)  # doubles, a few hundred columns at most
+        if not stat.S_ISREG(st.st_mode) or st.st_size > limit:
+            raise ConfigError(f"{path}: is not a regular file of at most {limit} bytes "
+                              f"(a run of {math.floor(n)} samples)")
+        try:
+            with np.load(path, allow_pickle=False) as z:
+                header = list(z.files)
+                cols = [np.asarray(z[name], dtype=float) for name in header]
+            if len({c.shape for c in cols}) > 1 or any(c.ndim != 1 for c in cols):
+                raise ValueError("columns of different shapes")
+        except Exception as exc:  # a bad zip, a pickled object, a non-numeric array: one line
+            raise ConfigError(f"{path}: is not the archive simulate --format npz writes "
+                              f"({str(exc).splitlines()[0][:120] if str(exc) else type(exc).__name__})") from None
+        return header, np.column_stack(cols) if cols else np.zeros((0, 0))
     # %.12g values are at most 19 characters and a comma; a few hundred columns at most
     limit = int(n * 20 * 400) + (1 << 20)
     if not stat.S_ISREG(st.st_mode) or st.st_size > limit:
