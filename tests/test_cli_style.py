@@ -134,7 +134,7 @@ def _bad_values(action: argparse.Action) -> list[str]:
                 "nan"]
     known = {"--duration": ["-1", "inf", "1e9"], "--plant-modes": ["1000", "-1", "lots"], "--zeta": ["-1", "50", "nan"],
              "--out": ["{file}"], "--rerun": ["{tmp}", "{tmp}/no/such/folder/x.rrd"],
-             "--rerun-connect": ["http://127.0.0.1:9876"], "--scheduler": ["not an address"]}
+             "--rerun-connect": ["http://127.0.0.1:9876"], "--scheduler": ["not an address"], "--format": ["parquet"]}
     return known[action.option_strings[-1]]
 
 
