@@ -7,8 +7,9 @@ neither imported, and skips the plant's eigenproblem, which is the expensive par
 
 The key is the SHA-256 of everything the compiled objects depend on: the robot file's bytes and its path as
 given and resolved, the command line's overrides, the versions of Python and numpy, the ``__init__`` files of
-scipy, networkx and PyYAML (their stat: an upgrade rewrites them), and vdcgraph's own source (the path, size and
-modification time of every module, so an edited checkout never reuses a stale entry). An entry also lists every
+scipy, networkx and PyYAML (their stat: an upgrade rewrites them), the CPU model and ``OPENBLAS_CORETYPE`` (the
+BLAS kernels' round-off), and vdcgraph's own source (the path, size and modification time of every module, so
+an edited checkout never reuses a stale entry). An entry also lists every
 file the compilation read (the robot file and the CSV signals it names, by
 :func:`vdcgraph.description.loader.recording_reads`) with the SHA-256 of its bytes; a changed one is a miss.
 
@@ -60,7 +61,8 @@ def _environment() -> bytes:
 
     import numpy as np
 
-    parts = [f"format {_FORMAT}", sys.version, f"numpy {np.__version__}"]
+    parts = [f"format {_FORMAT}", sys.version, f"numpy {np.__version__}", _processor(),
+             f"OPENBLAS_CORETYPE {os.environ.get('OPENBLAS_CORETYPE', '')}"]
     for name in ("scipy", "networkx", "yaml"):
         spec = importlib.util.find_spec(name)
         origin = spec.origin if spec is not None else None
@@ -70,6 +72,18 @@ def _environment() -> bytes:
         st = path.stat()
         parts.append(f"{path.relative_to(_PKG)} {st.st_size} {st.st_mtime_ns}")
     return "\n".join(parts).encode()
+
+
+def _processor() -> str:
+    """The machine and CPU model: OpenBLAS picks its kernels by CPU, and their round-off is in the plant (a
+    cache folder shared by machines of different CPUs keeps an entry for each)."""
+    model = ""
+    try:
+        with open("/proc/cpuinfo", encoding="utf-8", errors="replace") as fh:
+            model = next((line.strip() for line in fh if line.startswith("model name")), "")
+    except OSError:
+        pass
+    return f"{os.uname().machine if hasattr(os, 'uname') else sys.platform} {model}"
 
 
 def entry_key(path: str | os.PathLike[str], overrides: Mapping[str, Any] | None = None) -> str | None:
