@@ -676,6 +676,9 @@ def _simulate(args: argparse.Namespace) -> int:
                     cache.save(args.file, changes, model, plant, controller, reads)
             if _rerun_enabled(args):
                 import vdcgraph.analysis.audit_live  # noqa: F401  (the live flows' imports, likewise)
+                if cached is not None:  # what a run of a cached model may still import (the structured engine)
+                    import scipy.linalg
+                    import scipy.sparse  # noqa: F401
                 from vdcgraph.viz import rerun_log
 
                 live, session = rerun_log.open_live(
