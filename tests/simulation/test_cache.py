@@ -20,7 +20,8 @@ _RUN = """
 import json, sys
 from vdcgraph.cli import main
 code = main(sys.argv[1:])
-heavy = sorted(m for m in ('networkx', 'scipy', 'matplotlib', 'rerun', 'dask', 'numba', 'pyarrow') if m in sys.modules)
+heavy = sorted(m for m in ('networkx', 'scipy', 'yaml', 'matplotlib', 'rerun', 'dask', 'numba', 'pyarrow')
+             if m in sys.modules)
 print(json.dumps({"code": code, "heavy": heavy}))
 """
 
@@ -47,7 +48,7 @@ def _same_bits(a: dict[str, np.ndarray], b: dict[str, np.ndarray]) -> None:
 def test_a_hit_imports_no_networkx_nor_scipy_and_gives_the_cold_run_to_the_bit(tmp_path, robot):
     cache = tmp_path / "cache"
     cold = _simulate(cache, tmp_path / "cold", ROBOTS / robot, "--format", "npz")
-    assert cold["code"] == 0 and {"networkx", "scipy"} <= set(cold["heavy"])  # it compiled
+    assert cold["code"] == 0 and {"networkx", "scipy", "yaml"} <= set(cold["heavy"])  # it compiled
     assert len(list(cache.glob("*.pkl"))) == 1
     hot = _simulate(cache, tmp_path / "hot", ROBOTS / robot, "--format", "npz")
     assert hot == {"code": 0, "heavy": []}

@@ -20,21 +20,27 @@ The expansion is counted, and a document beyond :data:`MAX_NODES` nodes is refus
 
 from __future__ import annotations
 
+import functools
 from dataclasses import dataclass, field
-from typing import Any, Union
-
-import yaml
+from typing import TYPE_CHECKING, Any, Union
 
 from vdcgraph.errors import ConfigError, Location
 
+if TYPE_CHECKING:  # PyYAML is imported when a document is parsed: a cached model (simulation/cache.py) needs none
+    import yaml
+
 __all__ = ["MAX_DEPTH", "MAX_NODES", "YMap", "YNode", "YScalar", "YSeq", "from_python", "parse_yaml", "to_python"]
 
-try:  # the C composer is several times faster; marks are the same
-    _Loader: Any = yaml.CSafeLoader
-except AttributeError:  # pragma: no cover - PyYAML built without libyaml
-    _Loader = yaml.SafeLoader
+@functools.cache
+def _yaml() -> tuple[Any, Any]:
+    """PyYAML's loader class (the C composer where built: several times faster, the same marks) and a safe
+    scalar constructor."""
+    import yaml
 
-_CONSTRUCTOR = yaml.constructor.SafeConstructor()
+    loader = getattr(yaml, "CSafeLoader", yaml.SafeLoader)
+    return loader, yaml.constructor.SafeConstructor()
+
+
 _TAG = "tag:yaml.org,2002:"
 # Tags the resolver gives plain values by itself; any other tag was written by hand (`!x`, `!!binary`).
 _PLAIN_TAGS = frozenset(_TAG + t for t in ("str", "int", "float", "bool", "null", "seq", "map", "merge",
@@ -126,6 +132,7 @@ YValue = Union[YScalar, YSeq, YMap]
 
 
 def _scalar(node: yaml.ScalarNode, file: str) -> YScalar:
+    constructor = _yaml()[1]
     line, col = node.start_mark.line + 1, node.start_mark.column + 1
     quoted = node.style in ("'", '"', "|", ">")
     tag = node.tag
@@ -133,13 +140,13 @@ def _scalar(node: yaml.ScalarNode, file: str) -> YScalar:
         value: Any = node.value
     elif tag == _TAG + "int":
         try:
-            value = _CONSTRUCTOR.construct_yaml_int(node)
+            value = constructor.construct_yaml_int(node)
         except ValueError:  # beyond Python's 4300-digit limit of int(str): kept as text, the schema refuses it
             value = node.value
     elif tag == _TAG + "float":
-        value = _CONSTRUCTOR.construct_yaml_float(node)
+        value = constructor.construct_yaml_float(node)
     elif tag == _TAG + "bool":
-        value = _CONSTRUCTOR.construct_yaml_bool(node)
+        value = constructor.construct_yaml_bool(node)
     elif tag == _TAG + "null":
         value = None
     else:  # timestamps, binary, custom tags: keep the text; the schema will say what it wanted
@@ -159,6 +166,8 @@ class _Converter:
         return Location(self.file, node.start_mark.line + 1, node.start_mark.column + 1)
 
     def _count(self, node: yaml.Node) -> None:
+        import yaml
+
         self._budget -= 1
         if self._budget < 0:
             raise ConfigError(
@@ -174,6 +183,8 @@ class _Converter:
                                "seq" if isinstance(node, yaml.SequenceNode) else "map")
 
     def convert(self, node: yaml.Node) -> YValue:
+        import yaml
+
         self._count(node)
         if isinstance(node, yaml.ScalarNode):
             return _scalar(node, self.file)
@@ -196,6 +207,8 @@ class _Converter:
             self._active.discard(id(node))
 
     def _mapping(self, node: yaml.MappingNode) -> YMap:
+        import yaml
+
         out = YMap(self.file, node.start_mark.line + 1, node.start_mark.column + 1)
         merged: list[YMap] = []
         for key_node, value_node in node.value:
@@ -241,8 +254,10 @@ def _check_depth(text: str, file: str) -> None:
     outright, so the depth must be known before it runs. Parsing to events is flat (and takes a fraction
     of the time composing does).
     """
+    import yaml
+
     depth = 0
-    for event in yaml.parse(text, Loader=_Loader):
+    for event in yaml.parse(text, Loader=_yaml()[0]):
         if isinstance(event, yaml.CollectionStartEvent):
             depth += 1
             if depth > MAX_DEPTH:
@@ -275,9 +290,11 @@ def parse_yaml(text: str, file: str) -> tuple[YValue | None, list[ConfigError]]:
     ConfigError
         On a YAML syntax error, located at the problem.
     """
+    import yaml
+
     try:
         _check_depth(text, file)
-        node = yaml.compose(text, Loader=_Loader)
+        node = yaml.compose(text, Loader=_yaml()[0])
     except RecursionError:  # the composer recurses once per level of nesting
         raise ConfigError(f"lists and mappings nested far more than {MAX_DEPTH} deep (a robot file nests "
                           "4 or 5 levels)", Location(file)) from None
