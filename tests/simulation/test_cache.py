@@ -113,3 +113,13 @@ def test_changed_inputs_are_misses_and_the_switch_turns_it_off(tmp_path, monkeyp
     assert cache.load(robot, {}) is None  # other bytes: another key
     monkeypatch.setenv("VDCGRAPH_CACHE", "0")
     assert cache.cache_dir() is None and cache.save(robot, {}, model, plant, controller, reads) is None
+
+
+@pytest.mark.skipif(not hasattr(os, "mkfifo"), reason="no FIFOs here")
+def test_a_fifo_is_refused_by_the_loader_not_read_by_the_cache(tmp_path):
+    fifo = tmp_path / "fifo.yaml"
+    os.mkfifo(fifo)
+    p = subprocess.run([sys.executable, "-m", "vdcgraph", "simulate", str(fifo), "--out", str(tmp_path / "o")],
+                       capture_output=True, text=True, timeout=60,
+                       env={**os.environ, "VDCGRAPH_CACHE_DIR": str(tmp_path / "cache"), "VDCGRAPH_CACHE": "1"})
+    assert p.returncode == 2 and "FIFO" in p.stderr and "Traceback" not in p.stderr, p.stderr

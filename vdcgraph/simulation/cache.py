@@ -90,11 +90,11 @@ def entry_key(path: str | os.PathLike[str], overrides: Mapping[str, Any] | None 
     """The key of a robot file's entry under ``overrides`` (section -> changes), or None for a name that is
     not a readable regular file (a bundled robot's name is resolved first; a bad one is the loader's to
     report)."""
-    from vdcgraph.description.loader import resolve_robot_path
+    from vdcgraph.description.loader import read_bytes_limited, resolve_robot_path
 
-    try:
+    try:  # as the loader reads it: a FIFO or a device is refused at once, not read (it would block)
         p = resolve_robot_path(path)
-        data = p.read_bytes()
+        data = read_bytes_limited(p, str(path))
         resolved = str(p.resolve())
     except Exception:  # the loader says what is wrong with it
         return None
@@ -107,9 +107,12 @@ def entry_key(path: str | os.PathLike[str], overrides: Mapping[str, Any] | None 
 
 
 def _file_digest(path: str) -> str | None:
-    try:
-        return hashlib.sha256(Path(path).read_bytes()).hexdigest()
-    except OSError:
+    from vdcgraph.description.loader import read_bytes_limited
+    from vdcgraph.description.sections import MAX_CSV_BYTES
+
+    try:  # a file replaced by a FIFO since is refused, not read
+        return hashlib.sha256(read_bytes_limited(Path(path), path, MAX_CSV_BYTES)).hexdigest()
+    except Exception:
         return None
 
 
