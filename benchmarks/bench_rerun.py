@@ -1,30 +1,37 @@
-"""Cost of Rerun logging: a 60 s run of paper_system1 with and without an .rrd recording; real-time pacing.
+"""Cost of Rerun logging: a 60 s run of paper_system1 with and without streaming it live; real-time pacing.
 
-    python benchmarks/bench_rerun.py [--robot paper_system1] [--duration 60] [--repeat 3] [--rate 60]
-                                     [--realtime-duration 3]
+    python benchmarks/bench_rerun.py [--robot paper_system1] [--duration 60] [--repeat 5] [--rate 60]
+                                     [--realtime-duration 3] [--no-after-run]
 
-Four measurements, each variant run ``--repeat`` times (the best counts):
+Set ``OMP_NUM_THREADS=1 OPENBLAS_NUM_THREADS=1``. Every comparison runs its two variants alternately
+(plain, live, plain, live, ...) so that a change of the machine's load hits both; the best of
+``--repeat`` runs counts. Times are wall [s] and CPU [s] (``process_time`` / the children's rusage: every
+thread, Rerun's encoder threads included). On a shared machine the CPU ratio is the steadier one.
 
-* **live streaming** (issue 12's criterion): a fresh interpreter runs ``simulate`` with the run streamed
-  into an ``.rrd`` file while it is computed (``simulate(..., rerun=LiveLogger(stream))``, what
-  ``vdcgraph simulate --rerun PATH.rrd`` does), against the same without Rerun, side by side. Target
-  <= 1.3x.
+* **whole process** (issue 12's criterion, target <= 1.3x): a fresh interpreter does what
+  ``vdcgraph simulate ROBOT`` does (import vdcgraph, load, simulate) against the same streaming the run
+  into an ``.rrd`` file while it is computed (``import rerun``, ``simulate(..., rerun=LiveLogger(stream))``
+  as ``--rerun PATH.rrd`` does, the file closed). Each child reports its phases.
+* **in process**: the same two runs in one interpreter with rerun already imported and everything warm,
+  plus the logger's own breakdown (:attr:`LiveLogger.cost`): the flows' set-up, keeping the samples,
+  drawing and logging the blocks, the flows, closing the file; "engine" is what is left of the live run
+  over the plain one (the fast engine's chunks of the shape period, rebuilding the wanted samples).
+* **first imports** in a fresh interpreter with numpy, scipy.linalg and vdcgraph loaded: ``rerun`` and
+  ``scipy.interpolate`` (the audit's projector of the marching field, made when the flows are set up).
 * **real-time pacing**: ``simulate(..., realtime=1)`` on a ``--realtime-duration`` run; the loop's wall
   time (``summary["wall_time"]``) against the simulated time. Target within 10 %.
+* **after the run** (``--rerun`` before issue 12): ``simulate`` with snapshots, then ``log_run``; whole
+  processes.
 
-* **end to end** (the issue's criterion): a fresh interpreter does what ``vdcgraph simulate ROBOT`` does
-  (import vdcgraph, load, simulate) versus the same with ``--rerun PATH.rrd`` (snapshots for the shapes,
-  ``import rerun``, ``log_run``, file closed). The ratio must be <= 1.5.
-* **in process**, for the breakdown: ``simulate`` alone, ``simulate`` with snapshots, the ``import rerun``
-  cost (first import, measured in a fresh interpreter) and ``log_run`` until the file is closed.
-
-Also prints the recording size. Exit status 0 when the end-to-end ratio is <= 1.5.
+Exit status 0 when the whole-process live ratio (wall) is <= 1.3 and the pacing is within 10 %.
 """
 
 from __future__ import annotations
 
 import argparse
+import json
 import os
+import resource
 import subprocess
 import sys
 import tempfile
@@ -35,48 +42,83 @@ ROOT = Path(__file__).resolve().parents[1]
 
 
 def _child(mode: str, robot: str, duration: float, rate: float, path: str) -> None:
-    """One end-to-end run in this (fresh) interpreter, as the command line would do it."""
+    """One whole run in this (fresh) interpreter, as the command line would do it; prints its phases."""
+    t0 = time.perf_counter()
     import vdcgraph
     from vdcgraph.viz import rerun_log
 
     model = vdcgraph.load_robot(robot)
+    ph = {"import+load": time.perf_counter() - t0}
+    cost: dict[str, float] = {}
     if mode == "live":
+        t1 = time.perf_counter()
+        import rerun  # noqa: F401  (what open_stream imports: timed apart)
+
         from vdcgraph.viz.rerun_live import LiveLogger
 
+        t2 = time.perf_counter()
         stream, finish = rerun_log.open_stream(save=path, name=model.name)
-        vdcgraph.simulate(model, duration=duration, rerun=LiveLogger(stream, rate_hz=rate))
+        logger = LiveLogger(stream, rate_hz=rate)
+        t3 = time.perf_counter()
+        vdcgraph.simulate(model, duration=duration, rerun=logger)
+        t4 = time.perf_counter()
         finish()
-        return
-    every = rerun_log.snapshot_every(model.simulation.dt, rate) if mode == "rerun" else None
-    result = vdcgraph.simulate(model, duration=duration, snapshot_every=every)
-    if mode == "rerun":
+        ph.update({"import rerun": t2 - t1, "open stream": t3 - t2, "simulate": t4 - t3,
+                   "close file": time.perf_counter() - t4})
+        cost = logger.cost
+    elif mode == "rerun":
+        every = rerun_log.snapshot_every(model.simulation.dt, rate)
+        t1 = time.perf_counter()
+        result = vdcgraph.simulate(model, duration=duration, snapshot_every=every)
+        t2 = time.perf_counter()
         stream, finish = rerun_log.open_stream(save=path, name=model.name)
         rerun_log.log_run(result, stream, rate_hz=rate)
         finish()
+        ph.update({"simulate": t2 - t1, "import rerun + log_run": time.perf_counter() - t2})
+    else:
+        t1 = time.perf_counter()
+        vdcgraph.simulate(model, duration=duration)
+        ph["simulate"] = time.perf_counter() - t1
+    print(json.dumps({"phases": ph, "cost": cost}))
 
 
-def _end_to_end(mode: str, args: argparse.Namespace, path: str) -> float:
+def _whole(mode: str, args: argparse.Namespace, path: str) -> tuple[float, float, dict]:
+    """(wall, CPU, child's report) of one fresh interpreter."""
     cmd = [sys.executable, __file__, "--child", mode, "--robot", args.robot, "--duration", str(args.duration),
            "--rate", str(args.rate), "--out", path]
+    r0 = resource.getrusage(resource.RUSAGE_CHILDREN)
     t0 = time.perf_counter()
-    subprocess.run(cmd, check=True, cwd=ROOT)
-    return time.perf_counter() - t0
+    out = subprocess.run(cmd, check=True, cwd=ROOT, capture_output=True, text=True)
+    wall = time.perf_counter() - t0
+    r1 = resource.getrusage(resource.RUSAGE_CHILDREN)
+    cpu = (r1.ru_utime - r0.ru_utime) + (r1.ru_stime - r0.ru_stime)
+    return wall, cpu, json.loads(out.stdout.strip().splitlines()[-1])
 
 
-def _import_cost() -> float:
+def _first_import(module: str) -> float:
     code = ("import vdcgraph, numpy, scipy.linalg, networkx, time; vdcgraph.simulate; "
-            "t = time.perf_counter(); import rerun, rerun.blueprint; print(time.perf_counter() - t)")
+            f"t = time.process_time(); import {module}; print(time.process_time() - t)")
     out = subprocess.run([sys.executable, "-c", code], check=True, capture_output=True, text=True, cwd=ROOT)
     return float(out.stdout.strip())
+
+
+def _best(runs: list[tuple]) -> tuple:
+    """The run of least CPU time."""
+    return min(runs, key=lambda r: r[1])
+
+
+def _fmt(runs: list[tuple], i: int) -> str:
+    return ", ".join(f"{r[i]:.3f}" for r in runs)
 
 
 def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("--robot", default=str(ROOT / "robots" / "paper_system1.yaml"))
     ap.add_argument("--duration", type=float, default=60.0)
-    ap.add_argument("--repeat", type=int, default=3)
+    ap.add_argument("--repeat", type=int, default=5)
     ap.add_argument("--rate", type=float, default=60.0, help="shapes per simulated second")
     ap.add_argument("--realtime-duration", type=float, default=3.0, help="simulated time of the paced run [s]")
+    ap.add_argument("--no-after-run", action="store_true", help="skip the after-the-run logger's runs")
     ap.add_argument("--child", choices=["plain", "rerun", "live"], help=argparse.SUPPRESS)
     ap.add_argument("--out", help=argparse.SUPPRESS)
     args = ap.parse_args(argv)
@@ -88,74 +130,100 @@ def main(argv: list[str] | None = None) -> int:
     from vdcgraph.viz import rerun_log
 
     model = vdcgraph.load_robot(args.robot)
-    every = rerun_log.snapshot_every(model.simulation.dt, args.rate)
+    load0 = os.getloadavg()[0]
     with tempfile.TemporaryDirectory() as tmp:
         path = os.path.join(tmp, "run.rrd")
-        e2e_plain = [_end_to_end("plain", args, path) for _ in range(args.repeat)]
-        e2e_rerun = [_end_to_end("rerun", args, path) for _ in range(args.repeat)]
-        size = os.path.getsize(path)
-        # Side by side: plain and live alternate, so that a change of the machine's load hits both.
-        e2e_plain2, e2e_live = [], []
+        # Whole processes, side by side.
+        w_plain, w_live = [], []
         for _ in range(args.repeat):
-            e2e_plain2.append(_end_to_end("plain", args, path))
-            e2e_live.append(_end_to_end("live", args, path))
+            w_plain.append(_whole("plain", args, path))
+            w_live.append(_whole("live", args, path))
         size_live = os.path.getsize(path)
-        paced = []
+        w_after = []
+        if not args.no_after_run:
+            w_after = [_whole("rerun", args, path) for _ in range(max(1, args.repeat // 2))]
+        # In process, side by side (rerun imported, everything warm).
+        import rerun  # noqa: F401
+
+        from vdcgraph.viz.rerun_live import LiveLogger
+
+        def plain() -> tuple[float, float, dict]:
+            c, t = time.process_time(), time.perf_counter()
+            vdcgraph.simulate(model, duration=args.duration)
+            return time.perf_counter() - t, time.process_time() - c, {}
+
+        def live(flows: bool | None = None) -> tuple[float, float, dict]:
+            c, t = time.process_time(), time.perf_counter()
+            stream, finish = rerun_log.open_stream(save=path, name=model.name)
+            logger = LiveLogger(stream, rate_hz=args.rate, flows=flows)
+            t1 = time.perf_counter()
+            vdcgraph.simulate(model, duration=args.duration, rerun=logger)
+            t2 = time.perf_counter()
+            finish()
+            t3 = time.perf_counter()
+            return t3 - t, time.process_time() - c, {**logger.cost, "open": t1 - t, "simulate": t2 - t1,
+                                                     "close file": t3 - t2, "blocks_n": logger.blocks,
+                                                     "frames_n": logger.frames}
+
+        live(), plain(), live(False)  # warm: the flows' first set-up imports scipy.interpolate
+        i_plain, i_live, i_noflow = [], [], []
         for _ in range(args.repeat):
+            i_plain.append(plain())
+            i_live.append(live())
+            i_noflow.append(live(False))
+        paced = []
+        for _ in range(min(3, args.repeat)):
             t0 = time.perf_counter()
             r = vdcgraph.simulate(model, duration=args.realtime_duration, realtime=1.0)
             paced.append((r.summary["wall_time"], time.perf_counter() - t0))
-        imp = min(_import_cost() for _ in range(args.repeat))
+    imp_rerun = min(_first_import("rerun, rerun.blueprint") for _ in range(3))
+    imp_interp = min(_first_import("scipy.interpolate") for _ in range(3))
+    load1 = os.getloadavg()[0]
 
-        vdcgraph.simulate(model, duration=0.1)
-        import rerun  # noqa: F401  (in process: the import is measured separately above)
-
-        plain, snap, log = [], [], []
-        for _ in range(args.repeat):
-            t0 = time.perf_counter()
-            vdcgraph.simulate(model, duration=args.duration)
-            plain.append(time.perf_counter() - t0)
-            t0 = time.perf_counter()
-            result = vdcgraph.simulate(model, duration=args.duration, snapshot_every=every)
-            t1 = time.perf_counter()
-            stream, finish = rerun_log.open_stream(save=path, name=model.name)
-            rerun_log.log_run(result, stream, rate_hz=args.rate)
-            finish()
-            t2 = time.perf_counter()
-            snap.append(t1 - t0)
-            log.append(t2 - t1)
-
-    def runs(v: list[float]) -> str:
-        return ", ".join(f"{t:.3f}" for t in v)
-
-    ratio = min(e2e_rerun) / min(e2e_plain)
+    every = rerun_log.snapshot_every(model.simulation.dt, args.rate)
     print(f"robot {model.name}, {args.duration:g} s simulated at dt {model.simulation.dt:g} s "
           f"({round(args.duration / model.simulation.dt) + 1} steps), shapes every {every} steps "
-          f"(~{args.rate:g} Hz)")
-    print("end to end (fresh interpreter: import, load, simulate [, log to .rrd])")
-    print(f"  without Rerun    {min(e2e_plain):.3f} s   (runs {runs(e2e_plain)})")
-    print(f"  with --rerun     {min(e2e_rerun):.3f} s   (runs {runs(e2e_rerun)})")
-    print(f"  ratio            {ratio:.2f}x   (target <= 1.5x)")
-    print("in process")
-    print(f"  simulate                      {min(plain):.3f} s   (runs {runs(plain)})")
-    print(f"  simulate with snapshots       {min(snap):.3f} s   (runs {runs(snap)})")
-    print(f"  import rerun (first time)     {imp:.3f} s")
-    print(f"  log_run + close the file      {min(log):.3f} s   (runs {runs(log)})")
-    print(f"  ratio (import included)       {(min(snap) + imp + min(log)) / min(plain):.2f}x")
-    print(f"recording size  {size / 1e6:.1f} MB")
-    live_ratio = min(e2e_live) / min(e2e_plain2)
-    print("live streaming (fresh interpreter: import, load, simulate streaming into an .rrd as it goes)")
-    print(f"  without Rerun    {min(e2e_plain2):.3f} s   (runs {runs(e2e_plain2)})")
-    print(f"  streamed live    {min(e2e_live):.3f} s   (runs {runs(e2e_live)})")
-    print(f"  ratio            {live_ratio:.2f}x   (target <= 1.3x)")
+          f"(~{args.rate:g} Hz); load average {load0:.1f} -> {load1:.1f} on {os.cpu_count()} cores; "
+          f"best of {args.repeat} (least CPU)")
+    bp, bl = _best(w_plain), _best(w_live)
+    ratio_wall = min(r[0] for r in w_live) / min(r[0] for r in w_plain)
+    ratio_cpu = bl[1] / bp[1]
+    print("whole process (fresh interpreter: import, load, simulate [streamed live into an .rrd])  [wall / CPU s]")
+    print(f"  without Rerun    {min(r[0] for r in w_plain):.3f} / {bp[1]:.3f}   (wall runs {_fmt(w_plain, 0)})")
+    print(f"  streamed live    {min(r[0] for r in w_live):.3f} / {bl[1]:.3f}   (wall runs {_fmt(w_live, 0)})")
+    print(f"  ratio            {ratio_wall:.2f}x wall, {ratio_cpu:.2f}x CPU   (target <= 1.3x)")
+    print("  phases of the best live child [wall s]: "
+          + ", ".join(f"{k} {v:.3f}" for k, v in bl[2]["phases"].items()))
+    print("  phases of the best plain child [wall s]: "
+          + ", ".join(f"{k} {v:.3f}" for k, v in bp[2]["phases"].items()))
     print(f"  recording size   {size_live / 1e6:.1f} MB")
+    print(f"first import (fresh interpreter, CPU s): rerun {imp_rerun:.3f}, scipy.interpolate {imp_interp:.3f}")
+    ip, il, inf = _best(i_plain), _best(i_live), _best(i_noflow)
+    print("in process (rerun imported, warm)  [wall / CPU s]")
+    print(f"  simulate                 {min(r[0] for r in i_plain):.3f} / {ip[1]:.3f}")
+    print(f"  streamed live            {min(r[0] for r in i_live):.3f} / {il[1]:.3f}   "
+          f"ratio {min(r[0] for r in i_live) / min(r[0] for r in i_plain):.2f}x wall, {il[1] / ip[1]:.2f}x CPU")
+    print(f"  streamed live, no flows  {min(r[0] for r in i_noflow):.3f} / {inf[1]:.3f}   "
+          f"ratio {min(r[0] for r in i_noflow) / min(r[0] for r in i_plain):.2f}x wall, {inf[1] / ip[1]:.2f}x CPU")
+    c = il[2]
+    engine = c["simulate"] - c["start"] - c["take"] - c["blocks"] - c["finish"] - ip[0]
+    print(f"  breakdown of the best live run [wall s, run's thread]: open stream {c['open']:.3f}, flows set-up "
+          f"{c['start']:.3f}, engine over plain {engine:.3f}, keeping samples {c['take']:.3f}, "
+          f"blocks {c['blocks'] - c['flows']:.3f} ({c['blocks_n']} blocks, {c['frames_n']} frames: "
+          f"{1e6 * (c['blocks'] - c['flows']) / max(c['frames_n'], 1):.0f} us per frame with its 1 kHz scalars), "
+          f"flows {c['flows']:.3f}, notes {c['finish']:.3f}, close file {c['close file']:.3f}")
+    if w_after:
+        ba = _best(w_after)
+        print("after the run (whole process: simulate with snapshots, then log_run)  [wall / CPU s]")
+        print(f"  with --rerun (before issue 12)  {min(r[0] for r in w_after):.3f} / {ba[1]:.3f}   ratio "
+              f"{min(r[0] for r in w_after) / min(r[0] for r in w_plain):.2f}x wall, {ba[1] / bp[1]:.2f}x CPU")
     loop = [w for w, _ in paced]
     err = max(abs(w - args.realtime_duration) for w in loop) / args.realtime_duration
     print(f"real-time pacing ({args.realtime_duration:g} s simulated, realtime=1)")
-    print(f"  loop wall time   {runs(loop)} s   (worst {100 * err:.1f} % off; target within 10 %)")
-    print(f"  with plant build {runs([w for _, w in paced])} s")
-    ok = ratio <= 1.5 and live_ratio <= 1.3 and err <= 0.10
-    return 0 if ok else 1
+    print(f"  loop wall time   {', '.join(f'{w:.3f}' for w in loop)} s   (worst {100 * err:.1f} % off; "
+          "target within 10 %)")
+    print(f"  with plant build {', '.join(f'{w:.3f}' for _, w in paced)} s")
+    return 0 if ratio_wall <= 1.3 and err <= 0.10 else 1
 
 
 if __name__ == "__main__":

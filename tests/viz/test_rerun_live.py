@@ -76,8 +76,51 @@ def test_python_stream_holds_every_step_and_the_after_the_run_entities(live):
     assert any("## Summary" in str(n) for n in notes)  # the summary, added at the end of the run
 
 
+@pytest.fixture(scope="module")
+def live_fast(tmp_path_factory):
+    """(result, recording, logger) of the same run streamed from the fast (lifted) engine: chunk by chunk,
+    the samples the logger wants rebuilt all at once from the chunks' block starts."""
+    import rerun as rr
+
+    from vdcgraph.viz.rerun_live import LiveLogger
+
+    model = vdcgraph.load_robot(ROBOTS / "paper_system1.yaml")
+    path = tmp_path_factory.mktemp("live_fast") / "live.rrd"
+    stream = rr.RecordingStream("vdcgraph", make_default=False, make_thread_default=False)
+    stream.save(str(path))
+    logger = LiveLogger(stream, block=0.25)
+    result = vdcgraph.simulate(model, duration=2.0, rerun=logger,
+                               snapshot_every=rerun_log.snapshot_every(model.simulation.dt))
+    stream.disconnect()
+    assert result.summary["engine"] == "lifted"
+    return result, path, logger
+
+
+def test_fast_engine_stream_holds_every_step_shape_and_flow(live_fast):
+    result, path, logger = live_fast
+    step, values = _temporal(path, "/series/tip_error", "Scalars:scalars")
+    np.testing.assert_array_equal(step, np.arange(result.t.size))
+    np.testing.assert_array_equal([v[0] for v in values], result.series["tip_error"])
+    shapes = _temporal(path, "/robot/link/actual", "LineStrips2D:strips")[0]
+    np.testing.assert_array_equal(shapes, result.snapshots["k"])  # every shape step once
+    flows = _temporal(path, "/series/power/tip/B", "Scalars:scalars")[0]
+    assert flows.size >= 0.9 * 2.0 * 10 and np.all(np.diff(flows) > 0)  # at 10 Hz, each once
+    assert logger.blocks >= 8 and logger.frames == shapes.size
+    assert set(logger.cost) == {"start", "take", "blocks", "flows", "finish"}
+    assert logger.cost["blocks"] > 0 and logger.cost["flows"] > 0
+
+
+def test_fast_engine_stream_shapes_equal_its_snapshots(live_fast):
+    _check_shapes(*live_fast[:2])
+
+
 def test_python_stream_shapes_equal_the_plant_and_the_controller(live):
-    result, path = live
+    _check_shapes(*live)
+
+
+def _check_shapes(result, path):
+    """The streamed actual and required shapes of a quarter and the end of the run are the plant's field
+    of the run's snapshot and the controller's required field of its state (to the float32 points)."""
     scale = _static(path, "/robot", "deflection_scale")
     assert scale > 1
     step, strips = _temporal(path, "/robot/link/actual", "LineStrips2D:strips")

@@ -33,7 +33,10 @@ WINDOW = 4
 
 
 class SampledFlows:
-    """Port flows and stored energies of the audit at the steps ``k = every, 2 every, ...`` of a run.
+    """Port flows and stored energies of the audit around the steps ``every, 2 every, ...`` of a run: the
+    windows start there (the sampled steps are ``k = j every + 1``, the marching's flows those of
+    ``j every + 2``), so that a fast engine rebuilding its samples from block starts at those steps steps
+    at most three samples on.
 
     Parameters
     ----------
@@ -42,7 +45,7 @@ class SampledFlows:
     ref : ndarray
         The controller's reference rows of the whole run (``controller.reference(t)``).
     every : int
-        Sampled steps are the multiples of ``every`` (>= WINDOW), from ``every`` on.
+        Windows start at the multiples of ``every`` (>= WINDOW), from ``every`` on.
 
     Raises
     ------
@@ -82,13 +85,19 @@ class SampledFlows:
         self._rows: dict[int, tuple[Array, Array, Array]] = {}
         self._done = 0  # sampled steps below this are computed
 
-    def wants(self, k: int) -> bool:
-        """Whether step ``k`` is in the window of a sampled step."""
-        return (k + 1) % self.every < WINDOW
+    def wants(self, k: Any) -> Any:
+        """Whether step ``k`` (an int or an array of them) is in the window of a sampled step."""
+        return k % self.every < WINDOW
 
     def record(self, k: int, x: Array, s: Array, u: Array) -> None:
         """Keep the audit's row of step ``k`` (call after the controller's step, as its recorder is)."""
         self._rows[k] = (x.copy(), u.copy(), s[: self._src.n_state].copy())  # the solver's state
+
+    def record_many(self, k: NDArray[np.int64], X: Array, S: Array, U: Array) -> None:
+        """:meth:`record` of the steps ``k`` at once (row i of ``X``, ``S``, ``U``: step ``k[i]``)."""
+        S = S[:, : self._src.n_state]
+        for i, j in enumerate(k.tolist()):
+            self._rows[j] = (X[i], U[i], S[i])
 
     def compute(self, k_end: int, series: Any) -> tuple[NDArray[np.int64], dict[str, Array]]:
         """The flows of every sampled step whose window ends before ``k_end`` and is not computed yet.
@@ -99,7 +108,8 @@ class SampledFlows:
         from vdcgraph.analysis.audit_graph import GraphData, compute_graph_flows
 
         e = self.every
-        first = max(e, -(-self._done // e) * e)
+        base = max(e + 1, self._done)
+        first = base + (1 - base) % e  # the first sampled step (j e + 1) not computed yet
         ks = [k for k in range(first, k_end - WINDOW + 2, e)
               if all(j in self._rows for j in range(k - 1, k + WINDOW - 1))]
         if not ks:

@@ -406,6 +406,19 @@ class GraphVDC:
             out[ln.name] = (x, F @ self._last_tips[ln.name].reshape(-1))
         return out
 
+    def required_fields_many(self, S: NDArray[np.float64], R: NDArray[np.float64] | None = None,
+                             points: int = 41) -> dict[str, tuple[NDArray[np.float64], NDArray[np.float64]]]:
+        """:meth:`required_fields` of many states at once (row i of ``S`` and ``R``):
+        ``{link: (x [m], y_r (m, n) [m])}``. The marching's fields are columns of the states (one slice for
+        all rows); the series evaluates each row's tip jets."""
+        B = self.blocks
+        if self.method == "marching":
+            return {ln.name: (np.linspace(0.0, ln.length, ln.N + 1), np.array(S[:, B[f"{ln.name}.Y1"]]))
+                    for ln in self.links}
+        rows = [self.required_fields(s, None if R is None else r, points)
+                for s, r in zip(S, R if R is not None else [None] * len(S))]
+        return {ln.name: (rows[0][ln.name][0], np.array([r[ln.name][1] for r in rows])) for ln in self.links}
+
     def required_rows(self, s: NDArray[np.float64], ref: NDArray[np.float64]
                       ) -> tuple[NDArray[np.float64], list[Any], dict[str, NDArray[np.float64]], list[NDArray[np.float64]]]:
         """The required port rows of the latest step, re-derived from the state and its reference row.

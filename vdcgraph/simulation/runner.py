@@ -186,8 +186,9 @@ def _simulate(model: Any, duration: float | None, *, progress: Callable[[int, in
     if engine not in _ENGINES:
         raise ValueError(f"engine must be one of {', '.join(map(repr, _ENGINES))} (got {engine!r})")
     # A live logger alone (no other observer, no pacing) can follow the lifted engine chunk by chunk: it
-    # names the samples it wants (LiveLogger.wants_steps) and gets them rebuilt from the block starts.
-    chunked = live if (observer is live and live is not None and hasattr(live, "wants_steps")) else None
+    # names the samples it wants (LiveLogger.wants_steps) and gets them rebuilt from the block starts, as
+    # arrays (LiveLogger.take).
+    chunked = live if (observer is live and live is not None and hasattr(live, "take")) else None
     if engine != "reference" and (observer is None or chunked is not None) \
             and not (noisy and sensors.quantization > 0.0):
         args = (P, C, x, s, ref, noise if noisy else None, load_G, load_values)
@@ -256,9 +257,9 @@ def _lifted_loop(P: Any, C: Any, x: np.ndarray, s: np.ndarray, ref: np.ndarray, 
     """The linear closed loop in blocks (:mod:`vdcgraph.simulation.lifted`): ``(k_end, snapshots)``, or None
     where it does not apply or the run trips the divergence guard (the reference loop then runs it).
 
-    ``chunked``: an observer called as the reference loop would call it, ``chunked(k, x, s, y, u)``, but only
-    at the samples ``chunked.wants_steps(k0, k1)`` names, after each chunk's logs are written (the live
-    logger). A chunk that trips the divergence guard ends the fast run there; the reference loop then runs
+    ``chunked``: an observer given, after each chunk's logs are written, the samples
+    ``k = chunked.wants_steps(k0, k1)`` names at once, ``chunked.take(k, X, S, Y, U)`` (row i: what the
+    reference loop would pass as ``observer(k[i], x, s, y, u)``; the live logger). A chunk that trips the divergence guard ends the fast run there; the reference loop then runs
     the whole run again, and the observer ignores the samples it has already seen."""
     from vdcgraph.simulation import lifted
 
@@ -302,24 +303,26 @@ def _lifted_loop(P: Any, C: Any, x: np.ndarray, s: np.ndarray, ref: np.ndarray, 
     on_chunk = None
     if chunked is not None:
         n_p = sys.n_plant
+        PhiT, GuT = np.ascontiguousarray(sys.Phi.T), np.ascontiguousarray(Gu.T)
 
         def on_chunk(k0: int, k1: int, W: np.ndarray) -> None:
             if not finite(k0, k1):
                 raise _Diverged
             meas_log[k0:k1] = out[k0:k1, :n_y]
             ctrl_log[k0:k1] = out[k0:k1, n_y + n_u :]
-            wanted = chunked.wants_steps(k0, k1)
-            j = -1  # the sample wk is at
-            wk = W[0]
-            for k in wanted:
-                kb = k - (k - k0) % lf.L
-                if kb > j:  # rebuild from k's block start (else step on from the last wanted sample)
-                    j, wk = kb, W[(kb - k0) // lf.L]
-                for i in range(j, k):
-                    wk = step_one(wk, i)
-                j = k
-                z = out[k]
-                chunked(int(k), wk[:n_p], step_one(wk, k)[n_p:], z[:n_y], z[n_y : n_y + n_u])
+            k = np.asarray(chunked.wants_steps(k0, k1), dtype=np.int64)
+            if not k.size:
+                return
+            # Every wanted sample's state at once, stepped on (L1) from its block start: one product per
+            # offset into the block for the samples that far in (not one Python step per sample).
+            j, d = np.divmod(k - k0, lf.L)
+            Wk = W[j]
+            for i in range(int(d.max())):
+                sel = np.flatnonzero(d > i)
+                Wk[sel] = Wk[sel] @ PhiT + Vu[k[sel] - d[sel] + i] @ GuT
+            S1 = Wk @ PhiT[:, n_p:] + Vu[k] @ GuT[:, n_p:]  # the controller state after the step
+            z = out[k]
+            chunked.take(k, Wk[:, :n_p], S1, z[:, :n_y], z[:, n_y : n_y + n_u])
 
     try:
         with interrupts.polling(), blas_threads(sys.n):

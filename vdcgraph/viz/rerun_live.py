@@ -38,7 +38,6 @@ from typing import Any
 
 import numpy as np
 
-from vdcgraph.analysis.audit_live import WINDOW as _FLOW_WINDOW
 from vdcgraph.viz.rerun_log import DEFAULT_RATE_HZ, snapshot_every
 
 __all__ = ["DEFAULT_BLOCK", "DEFAULT_BLOCK_WALL", "FLOW_RATE_HZ", "SCALE_WAIT", "LiveLogger"]
@@ -110,12 +109,23 @@ class LiveLogger:
         self.run: Any = None
         self.blocks = 0  # blocks logged so far
         self.frames = 0  # shape frames logged so far
+        self.cost = dict.fromkeys(("start", "take", "blocks", "flows", "finish"), 0.0)
+        """Wall time [s] this logger spent in the run's thread: ``start`` (the flows' set-up), ``take``
+        (keeping the samples, blocks excluded), ``blocks`` (drawing and logging them, flows included),
+        ``flows`` (computing and logging the flows), ``finish`` (the notes and summary)."""
         self._peaks: dict[str, float] = {}
 
     # -------------------------------------------------------------------------------- simulate's calls
 
     def start(self, run: Any) -> None:
         """Called by ``simulate`` before its loop with a :class:`~vdcgraph.simulation.runner.LiveRun`."""
+        t0 = time.perf_counter()
+        try:
+            self._start(run)
+        finally:
+            self.cost["start"] += time.perf_counter() - t0
+
+    def _start(self, run: Any) -> None:
         dt = float(run.model.simulation.dt)
         self.run = run
         self.every = snapshot_every(dt, self.rate_hz)
@@ -123,7 +133,8 @@ class LiveLogger:
         self._k0 = 0  # first step not logged yet
         self._seen = -1  # last step seen
         self._next = self.block_steps - 1  # step whose call logs the block
-        self._sk: list[int] = []
+        # The shape samples not logged yet, in pieces as they came: steps, plant and controller states.
+        self._sk: list[np.ndarray] = []
         self._sx: list[np.ndarray] = []
         self._ss: list[np.ndarray] = []
         self._wall_next = time.perf_counter() + self.block_wall
@@ -158,45 +169,71 @@ class LiveLogger:
         k = np.arange(k0, k1)
         keep = k % self.every == 0
         if self._flows is not None:
-            keep |= (k + 1) % self._flows.every < _FLOW_WINDOW
+            keep |= self._flows.wants(k)
         return k[keep]
 
     def __call__(self, k: int, x: np.ndarray, s: np.ndarray, y: np.ndarray, u: np.ndarray) -> None:
+        """One step of the reference loop (most steps are skipped at once; the others go to :meth:`take`)."""
         if k <= self._seen:  # a fast run that diverged is run again from the start: what was seen was logged
             return
-        self._seen = k
-        r = k % self.every
-        if 2 < r < self.every - 1:  # most steps: nothing to keep
+        if k % self.every and (self._flows is None or not self._flows.wants(k)):  # most steps: nothing to keep
+            self._seen = k
             return
-        if self._flows is not None and self._flows.wants(k):  # the audit's rows around a flow step
-            self._flows.record(k, x, s, u)
-        if r:
+        self.take(np.array([k]), x[None], s[None], y[None], u[None])
+
+    def take(self, k: np.ndarray, X: np.ndarray, S: np.ndarray, Y: np.ndarray, U: np.ndarray) -> None:
+        """Samples ``k`` (increasing) with the plant states ``X``, controller states after the step ``S``,
+        measurements ``Y`` and commands ``U`` (row i: step ``k[i]``): ``simulate``'s fast engine hands
+        over the samples :meth:`wants_steps` names this way, chunk by chunk. Logs a block when one is due.
+        """
+        t0 = time.perf_counter()
+        new = k > self._seen  # a fast run that diverged is run again from the start: what was seen was logged
+        if not new.all():
+            k, X, S, U = k[new], X[new], S[new], U[new]
+        if not k.size:
             return
-        self._sk.append(k)
-        self._sx.append(x.copy())
-        self._ss.append(s.copy())
-        # A clock read per shape step (not per step) keeps slow and paced runs' blocks short.
-        if k >= self._next or time.perf_counter() >= self._wall_next:
-            self._log_block(k + 1, final=False)
+        self._seen = int(k[-1])
+        if self._flows is not None:
+            w = self._flows.wants(k)
+            if w.any():
+                self._flows.record_many(k[w], X[w], S[w], U[w])
+        shape = k % self.every == 0
+        if shape.any():
+            self._sk.append(k[shape])
+            self._sx.append(X[shape])  # copies (boolean indexing): the caller may reuse its arrays
+            self._ss.append(S[shape])
+        t1 = time.perf_counter()
+        self.cost["take"] += t1 - t0
+        # A clock read per call (not per step) keeps slow and paced runs' blocks short.
+        if shape.any() and (int(self._sk[-1][-1]) >= self._next or t1 >= self._wall_next):
+            self._log_block(int(self._sk[-1][-1]) + 1, final=False)
 
     def finish(self, result: Any) -> None:
         """Called by ``simulate`` with the result: logs the last block and the summary."""
         if self.run is None:
             return
         self._log_block(int(result.t.size), final=True)
+        t0 = time.perf_counter()
         if self._large is not None:
             self._finish_large(result)
-            return
-        if self.blocks:
+        elif self.blocks:
             from vdcgraph.viz.rerun_log import _log_static
 
             frames = _Count(self.frames, [self.flow_note] if self.flow_note else [])
             _log_static(self.rr, self.stream, result, frames, self.scale or 1.0, self.rate_hz)
+        self.cost["finish"] += time.perf_counter() - t0
 
     # -------------------------------------------------------------------------------- blocks
 
     def _log_block(self, k1: int, *, final: bool) -> None:
         """Log steps ``k0 .. k1 - 1`` and the snapshots among them."""
+        t0 = time.perf_counter()
+        try:
+            self._block(k1, final)
+        finally:
+            self.cost["blocks"] += time.perf_counter() - t0
+
+    def _block(self, k1: int, final: bool) -> None:
         from vdcgraph.simulation.result import SimulationResult
         from vdcgraph.viz import rerun_log as rl
         from vdcgraph.viz.shapes import auto_deflection_scale, robot_frames
@@ -204,14 +241,13 @@ class LiveLogger:
         rr, run, k0 = self.rr, self.run, self._k0
         self._next = k1 - 1 + self.block_steps
         self._wall_next = time.perf_counter() + self.block_wall
-        n_snap = sum(1 for k in self._sk if k < k1)
+        n_snap, sk, sx, ss = self._snaps_before(k1)
         if k1 <= k0 or (n_snap == 0 and (not final or self.blocks == 0)):
             return
         if self._large is not None:
             self._log_large_block(k0, k1, n_snap, final)
             return
-        snaps = {"k": np.asarray(self._sk[:n_snap], dtype=np.int64) - k0, "x": np.array(self._sx[:n_snap]),
-                 "s": np.array(self._ss[:n_snap])} if n_snap else {}
+        snaps = {"k": sk - k0, "x": sx, "s": ss} if n_snap else {}
         part = SimulationResult(t=run.t[k0:k1], series=run.series(k0, k1), summary={}, snapshots=snaps,
                                 plant=run.plant, controller=run.controller, model=run.model)
         if n_snap == 0:  # the run's last steps, after its last shape: their scalars only
@@ -239,10 +275,25 @@ class LiveLogger:
             rl._log_static(rr, self.stream, part, frames, float(self.scale), self.rate_hz)
             self.stream.send_blueprint(rl._blueprint(run.model, float(self.scale), bounds, plots),
                                        make_active=True, make_default=True)
-        del self._sk[:n_snap], self._sx[:n_snap], self._ss[:n_snap]
+        self._drop_snaps(n_snap)
         self._k0 = k1
         self.blocks += 1
         self.frames += int(frames.k.size)
+
+    def _snaps_before(self, k1: int) -> tuple[int, np.ndarray, np.ndarray, np.ndarray]:
+        """The kept shape samples before step ``k1``: their number, steps, plant and controller states
+        (the pieces merged into one first)."""
+        if not self._sk:
+            return 0, np.zeros(0, dtype=np.int64), np.zeros((0, 0)), np.zeros((0, 0))
+        if len(self._sk) > 1:
+            self._sk, self._sx, self._ss = ([np.concatenate(a)] for a in (self._sk, self._sx, self._ss))
+        n = int(np.searchsorted(self._sk[0], k1))
+        return n, self._sk[0][:n], self._sx[0][:n], self._ss[0][:n]
+
+    def _drop_snaps(self, n: int) -> None:
+        """Forget the first ``n`` kept shape samples (logged)."""
+        if self._sk:
+            self._sk, self._sx, self._ss = ([a[0][n:]] for a in (self._sk, self._sx, self._ss))
 
     def _log_large_block(self, k0: int, k1: int, n_snap: int, final: bool) -> None:
         """A block of a large-motion run: the plane drawing at its snapshots, its scalars."""
@@ -251,6 +302,7 @@ class LiveLogger:
         from vdcgraph.viz import rerun_log as rl
 
         rr, run = self.rr, self.run
+        _, sk, sx, _ = self._snaps_before(k1)
         series = run.series(k0, k1)
         first = self.blocks == 0
         if first:
@@ -266,8 +318,7 @@ class LiveLogger:
                                                    plant_model="large_motion"), static=True)
         drawing = self._large
         if n_snap:
-            k = np.asarray(self._sk[:n_snap], dtype=np.int64)
-            drawing.log_block(rr, self.stream, k, run.t[k], np.array(self._sx[:n_snap]), series, k0=k0,
+            drawing.log_block(rr, self.stream, sk, run.t[sk], sx, series, k0=k0,
                               styles=first)
         part = SimulationResult(t=run.t[k0:k1], series=series, summary={}, snapshots={}, plant=run.plant,
                                 controller=run.controller, model=run.model)
@@ -276,11 +327,11 @@ class LiveLogger:
             # The first link's base port at the start: the motion turns about it.
             centre = (0.0, 0.0)
             if n_snap and run.plant.link_names:
-                centre = tuple(run.plant.link_shape(np.asarray(self._sx[0]), 0, np.array([0.0]), 0.0)[0])
+                centre = tuple(run.plant.link_shape(sx[0], 0, np.array([0.0]), 0.0)[0])
             lmv.log_notes(rr, self.stream, part, float(self.scale), 0, self.rate_hz)
             self.stream.send_blueprint(lmv.blueprint(run.model, drawing.tag, drawing.bounds(centre=centre), plots),
                                        make_active=True, make_default=True)
-        del self._sk[:n_snap], self._sx[:n_snap], self._ss[:n_snap]
+        self._drop_snaps(n_snap)
         self._k0 = k1
         self.blocks += 1
         self.frames += n_snap
@@ -302,13 +353,15 @@ class LiveLogger:
         exponentials of every mode), so the flows are computed at most once per ten times the last
         call's cost: at most a tenth of the wall time, the rows waiting in between (the flows then lag
         the shapes a little)."""
-        if self._flows is None or not (final or styles or time.perf_counter() >= self._flow_next):
+        t0 = time.perf_counter()
+        if self._flows is None or not (final or styles or t0 >= self._flow_next):
             return
         rr = self.rr
-        t0 = time.perf_counter()
         ks, values = self._flows.compute(k_end, self.run.series)
-        self._flow_next = time.perf_counter() + 9.0 * (time.perf_counter() - t0)
+        t1 = time.perf_counter()
+        self._flow_next = t1 + 9.0 * (t1 - t0)
         if not ks.size:
+            self.cost["flows"] += t1 - t0
             return
         from vdcgraph.viz.rerun_log import _PALETTE, _time_columns
 
@@ -322,6 +375,7 @@ class LiveLogger:
                                                      widths=[1.5]), static=True)
                 self._flow_paths.append(path)
             self.stream.send_columns(path, indexes=times, columns=rr.Scalars.columns(scalars=v))
+        self.cost["flows"] += time.perf_counter() - t0
 
 
 class _Count:

@@ -361,8 +361,9 @@ def _controller_fields(controller: Any, S: NDArray[np.float64] | None, model: An
                        t: NDArray[np.float64] | None = None) -> dict[int, tuple[NDArray, NDArray]]:
     """Required fields by subsystem index: ``{i: (x_local_nodes, y_r (m, n))}``, each link's local frame.
 
-    Uses ``controller.required_fields(s, ref) -> {link name: (x_local, y_r)}`` (the graph solver, every
-    link). ``ref`` is the row of ``controller.reference(t)`` of each frame (the series controllers'
+    Uses ``controller.required_fields_many(S, R) -> {link name: (x_local, y_r (m, n))}`` (the graph solver,
+    every link and frame at once) or else ``controller.required_fields(s, ref) -> {link name: (x_local,
+    y_r)}`` frame by frame. ``ref`` is the row of ``controller.reference(t)`` of each frame (the series controllers'
     feed-forward). A controller that stores no field (``NotImplementedError``) gets a note instead.
     """
     if controller is None or S is None or S.size == 0:
@@ -371,6 +372,10 @@ def _controller_fields(controller: Any, S: NDArray[np.float64] | None, model: An
     if t is not None and hasattr(controller, "reference"):
         R = controller.reference(np.asarray(t, dtype=float))
     try:
+        many = getattr(controller, "required_fields_many", None)
+        if many is not None:  # every frame at once (the graph solver)
+            return {model.subsystem(key).index if isinstance(key, str) else int(key): (np.asarray(x, dtype=float), Y)
+                    for key, (x, Y) in many(S, R).items()}
         if hasattr(controller, "required_fields"):
             fn = controller.required_fields
             rows = [fn(s, r) for s, r in zip(S, R)] if R is not None and _takes_ref(fn) else [fn(s) for s in S]
