@@ -208,17 +208,15 @@ def test_graph_robot_cut_flows_and_nu_equal_the_audit(tmp_path, engine, rel):
 
 def test_single_link_flows_equal_the_audit(live):
     """The single-link audit's flow of step k is its exact integral over [t_k, t_k+1]; its interior
-    terms take second differences of the required field against the mesh's omega^2 (up to 1e12 s^-2):
-    round-off of 1e-7 of a flow, which the audit itself shows when run on fewer samples (the BLAS kernels
-    change with the arrays' sizes). Hence 1e-6 of each flow's peak here, 1e-9 for the outer ports."""
+    terms take second differences of the required field against the mesh's omega^2 (up to 1e12 s^-2),
+    which make one ulp of the projected field 1e-7 of a flow: the live flows project their few rows inside
+    a product as large as the audit's blocks (the same BLAS kernel), and agree to 1e-10."""
     result, path = live
     err = _flows_against_the_audit(path, result.model, 2.0)
     scale, nu_scale = err.pop("scale"), err.pop("nu_scale")
     assert {"p.base.T", "p.link.B", "p.link.T", "p.tip.B", "nu.link"} <= set(err)
-    for name in ("p.base.T", "p.tip.B"):
+    for name in ("p.base.T", "p.tip.B", "p.link.B", "p.link.T"):
         assert err[name] <= 1e-9 * scale, (name, err[name], scale)
-    for name in ("p.link.B", "p.link.T"):
-        assert err[name] <= 1e-6 * scale, (name, err[name], scale)
     assert err["nu.link"] <= 1e-9 * nu_scale
 
 

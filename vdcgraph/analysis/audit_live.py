@@ -135,7 +135,7 @@ class SampledFlows:
             Z = np.hstack([S, ref])
         reps, tips, qr = self._map.rows(Z)
         tips = {ln.name: tips.get(ln.name, np.zeros((Z.shape[0], 4, self._src.J))) for ln in self._src.links}
-        fields = {name: S[:, blk] @ P.T for name, (blk, P) in self._proj.items()}
+        fields = {name: _rows_product(S[:, blk], P.T) for name, (blk, P) in self._proj.items()}
         data = GraphData(dt=self.dt, t=np.asarray(rows) * self.dt, x=X, u=U, reps=reps, tips=tips, qr=qr,
                          log=log, fields=fields)
         self._ctx.pop("replay", None)  # the laws' filters replay each call's rows afresh (not used here)
@@ -151,3 +151,17 @@ class SampledFlows:
         n = len(ks)
         steps = np.asarray(ks, dtype=np.int64) + (1 if self.march else 0)
         return steps, {name: v[: W * n: W] for name, v in out.items()}
+
+
+def _rows_product(A: Array, B: Array, rows: int = 256) -> Array:
+    """``A @ B`` computed as part of a product of at least ``rows`` rows (zero rows appended).
+
+    The audit projects its blocks of 250-1000 steps at once; OpenBLAS takes another kernel for a few rows,
+    whose last-bit differences the march's second differences in time (1 / dt^2) make 1e-7 of a link's
+    port flow (paper_system1: 5e-7 to 1.3e-6 of the flows' peak, depending on how many windows a call
+    holds; 6e-11 with the padded product, about 1 ms)."""
+    if A.shape[0] >= rows:
+        return A @ B
+    Z = np.zeros((rows, A.shape[1]))
+    Z[: A.shape[0]] = A
+    return (Z @ B)[: A.shape[0]]

@@ -1,8 +1,9 @@
 """Streaming a run into Rerun while it is computed (``simulate(..., rerun=stream)``, ``simulate --rerun*``).
 
-A :class:`LiveLogger` is a ``simulate`` observer. Per step it does almost nothing: at the shape rate
+A :class:`LiveLogger` is a ``simulate`` observer; the fast (lifted) engine hands it just the samples it
+names (:meth:`LiveLogger.wants_steps`), as arrays, chunk by chunk (:meth:`LiveLogger.take`). Per step it does almost nothing: at the shape rate
 (default 60 Hz of simulated time) it copies the plant and controller states, around every flow step
-(10 Hz) it keeps the audit's rows, and once per *block* (0.25 s of wall time, at most 5 s of simulated
+(10 Hz) it keeps the audit's rows, and once per *block* (0.25 s of wall time, at most 20 s of simulated
 time) it logs the block: the shapes of every link, joint, rigid body, end
 effector and base (the same entities and drawings as :func:`vdcgraph.viz.rerun_log.log_run`, one
 ``send_columns`` per entity and block), every scalar of the block (one ``send_columns`` per series) and
@@ -42,9 +43,10 @@ from vdcgraph.viz.rerun_log import DEFAULT_RATE_HZ, snapshot_every
 
 __all__ = ["DEFAULT_BLOCK", "DEFAULT_BLOCK_WALL", "FLOW_RATE_HZ", "SCALE_WAIT", "LiveLogger"]
 
-DEFAULT_BLOCK = 5.0
-"""Longest block [s of simulated time]. Each block costs a ``send_columns`` per entity (about 7 ms for
-paper_system1, whose 60 s run takes under a second): a fast run is logged in a few long blocks."""
+DEFAULT_BLOCK = 20.0
+"""Longest block [s of simulated time]. Each block costs a ``send_columns`` per entity (about 4 ms of CPU
+for paper_system1, whose whole 60 s run takes 0.1 s): a fast run is logged in a few long blocks (its
+60 s in 4-5 blocks, 0.05 s of CPU less than in 5 s blocks)."""
 
 DEFAULT_BLOCK_WALL = 0.25
 """Longest block [s of wall time]: a slow or paced run is logged at least this often, so that a viewer

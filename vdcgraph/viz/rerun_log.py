@@ -308,7 +308,8 @@ def _strips(np: Any, X: Any, Y: Any) -> Any:
 
 def _log_robot(rr: Any, np: Any, stream: Any, result: Any, frames: Any, scale: float, *, k0: int = 0,
                peaks: dict[str, float] | None = None, styles: bool = True) -> list[float]:
-    """The robot view; returns the visual bounds [x0, x1, y0, y1] in screen coordinates.
+    """The robot view; returns the visual bounds [x0, x1, y0, y1] in screen coordinates (``[]`` with
+    ``styles=False``).
 
     ``result`` may be a block of a run (its steps ``k0 ..``: the step timeline is offset by ``k0``);
     ``peaks`` keeps the largest |f_B|, |m_B| seen so far across blocks (the glyphs' lengths are relative
@@ -444,11 +445,12 @@ def _log_robot(rr: Any, np: Any, stream: Any, result: Any, frames: Any, scale: f
         stream.log("/robot/scale_bar", rr.LineStrips2D(
             [[[xb, 0.0], [xb, to_screen(scale * bar)]]], colors=[(0, 0, 0)], radii=rr.Radius.ui_points(2.0),
             labels=[f"{_length_text(bar)} lateral (drawn ×{scale:g}); x at true scale"]), static=True)
-    # Bounds in screen coordinates, with margins.
-    finite = [np.asarray(y)[np.isfinite(y)] for y in ys]
-    finite = [a for a in finite if a.size]
-    lo = min([float(a.min()) for a in finite] + [0.0, -0.1 * L])
-    hi = max([float(a.max()) for a in finite] + [scale * bar, 0.1 * L])
+    # Bounds in screen coordinates, with margins (a block after the first needs none: the view is set).
+    if not styles:
+        return []
+    lo = min([float(np.nanmin(a, initial=np.inf, where=np.isfinite(a))) for a in map(np.asarray, ys)] + [0.0, -0.1 * L])
+    hi = max([float(np.nanmax(a, initial=-np.inf, where=np.isfinite(a))) for a in map(np.asarray, ys)]
+             + [scale * bar, 0.1 * L])
     pad = 0.15 * (hi - lo) + 0.05 * L
     return [min(x_lo, 0.0) - 2.5 * hx, x_hi + 0.3 * L, to_screen(hi + pad), to_screen(lo - pad)]
 
