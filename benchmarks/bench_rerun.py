@@ -15,7 +15,9 @@ thread, Rerun's encoder threads included). On a shared machine the CPU ratio is 
 * **in process**: the same two runs in one interpreter with rerun already imported and everything warm,
   plus the logger's own breakdown (:attr:`LiveLogger.cost`): the flows' set-up, keeping the samples,
   drawing and logging the blocks, the flows, closing the file; "engine" is what is left of the live run
-  over the plain one (the fast engine's chunks of the shape period, rebuilding the wanted samples).
+  over the plain one (the fast engine's chunks of the shape period, rebuilding the wanted samples). For
+  scale, what handing the same data to Rerun costs at once after the run: the scalars alone, and the
+  whole recording (``log_run``).
 * **first imports** in a fresh interpreter with numpy, scipy.linalg and vdcgraph loaded: ``rerun`` and
   ``scipy.interpolate`` (the audit's projector of the marching field, made when the flows are set up).
 * **real-time pacing**: ``simulate(..., realtime=1)`` on a ``--realtime-duration`` run; the loop's wall
@@ -126,6 +128,8 @@ def main(argv: list[str] | None = None) -> int:
         _child(args.child, args.robot, args.duration, args.rate, args.out)
         return 0
 
+    import numpy as np
+
     import vdcgraph
     from vdcgraph.viz import rerun_log
 
@@ -143,7 +147,7 @@ def main(argv: list[str] | None = None) -> int:
         if not args.no_after_run:
             w_after = [_whole("rerun", args, path) for _ in range(max(1, args.repeat // 2))]
         # In process, side by side (rerun imported, everything warm).
-        import rerun  # noqa: F401
+        import rerun
 
         from vdcgraph.viz.rerun_live import LiveLogger
 
@@ -171,6 +175,19 @@ def main(argv: list[str] | None = None) -> int:
             i_plain.append(plain())
             i_live.append(live())
             i_noflow.append(live(False))
+        # What handing the same data to Rerun costs at once, after the run: every scalar alone (one
+        # send_columns per series), and the whole recording (log_run of a run with snapshots).
+        every = rerun_log.snapshot_every(model.simulation.dt, args.rate)
+        done = vdcgraph.simulate(model, duration=args.duration, snapshot_every=every)
+        floor_series, floor_all = [], []
+        for _ in range(min(3, args.repeat)):
+            for out, fn in ((floor_series, lambda st: rerun_log._log_series(rerun, np, st, done)),
+                            (floor_all, lambda st: rerun_log.log_run(done, st, rate_hz=args.rate))):
+                c, t = time.process_time(), time.perf_counter()
+                stream, finish = rerun_log.open_stream(save=path, name=model.name)
+                fn(stream)
+                finish()
+                out.append((time.perf_counter() - t, time.process_time() - c))
         paced = []
         for _ in range(min(3, args.repeat)):
             t0 = time.perf_counter()
@@ -180,7 +197,6 @@ def main(argv: list[str] | None = None) -> int:
     imp_interp = min(_first_import("scipy.interpolate") for _ in range(3))
     load1 = os.getloadavg()[0]
 
-    every = rerun_log.snapshot_every(model.simulation.dt, args.rate)
     print(f"robot {model.name}, {args.duration:g} s simulated at dt {model.simulation.dt:g} s "
           f"({round(args.duration / model.simulation.dt) + 1} steps), shapes every {every} steps "
           f"(~{args.rate:g} Hz); load average {load0:.1f} -> {load1:.1f} on {os.cpu_count()} cores; "
@@ -212,6 +228,10 @@ def main(argv: list[str] | None = None) -> int:
           f"blocks {c['blocks'] - c['flows']:.3f} ({c['blocks_n']} blocks, {c['frames_n']} frames: "
           f"{1e6 * (c['blocks'] - c['flows']) / max(c['frames_n'], 1):.0f} us per frame with its 1 kHz scalars), "
           f"flows {c['flows']:.3f}, notes {c['finish']:.3f}, close file {c['close file']:.3f}")
+    fs, fa = _best(floor_series), _best(floor_all)
+    print(f"  the same data at once, after the run: its scalars alone {min(r[0] for r in floor_series):.3f} / "
+          f"{fs[1]:.3f}, the whole recording (log_run) {min(r[0] for r in floor_all):.3f} / {fa[1]:.3f}  "
+          "(file closed)")
     if w_after:
         ba = _best(w_after)
         print("after the run (whole process: simulate with snapshots, then log_run)  [wall / CPU s]")
