@@ -1,13 +1,14 @@
 """The audit's port flows p and stored energies nu at sampled steps of a run in progress (for live viewers).
 
-The audit (:mod:`.audit_graph`) streams every sample of a run. A viewer needs the flows at its shape steps
-only, while the run goes. The audit's p and nu of a step depend on that step and its two neighbours alone
+The audit (:mod:`.audit_graph`) streams every sample of a run. A viewer needs the flows at a few sampled
+steps only (next to its shape steps), while the run goes. The audit's p and nu of a step depend on that step and its two neighbours alone
 (centred differences of the required fields in time), so :class:`SampledFlows` keeps the audit's own rows
 (plant state, command, controller state) of four steps around each sampled step and, per block, calls
 :func:`~.audit_graph.compute_graph_flows` on the windows laid end to end, with the solver's rows from the
 audit's probed :class:`~.audit_graph.RowMap` (one product per block). A window's sampled step is then
-exactly what the audit computes there from the whole run; what the function computes across two windows
-is not used. No formula of the audit is repeated here.
+exactly what the audit computes there from the whole run (to 1e-10: the marching field's projection is
+made inside a product as large as the audit's blocks, see :func:`_rows_product`); what the function
+computes across two windows is not used. No formula of the audit is repeated here.
 
 Series: the window is steps ``k - 1 .. k + 2`` and the flows are those of step k. Marching: the rows of a
 step come from the controller state *before* it, so the window's rows are ``k .. k + 2`` (their states

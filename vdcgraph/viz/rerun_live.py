@@ -77,9 +77,10 @@ class LiveLogger:
     deflection_scale : float, optional
         Magnification of lateral deviations from the base frame; default: chosen from the first block.
     flow_rate_hz : float
-        Power flows per second of simulated time [Hz], at shape steps (at most ``rate_hz``).
+        Power flows per second of simulated time [Hz], one or two steps after shape steps (at most
+        ``rate_hz``; their windows start at shape steps).
     flows : bool, optional
-        Stream the audit's cut power flows p and stored energies nu at shape steps. Default: for a
+        Stream the audit's cut power flows p and stored energies nu at sampled steps. Default: for a
         single link on a free base (its audit is vectorized: milliseconds per block); for other robots
         only when asked, since the graph audit's interval machinery costs a fixed 0.5-5 s per call here
         (matrix exponentials of every mode), and they are then computed at most a tenth of the time.
@@ -348,8 +349,8 @@ class LiveLogger:
         lmv.log_notes(self.rr, self.stream, result, float(self.scale or 1.0), self.frames, self.rate_hz)
 
     def _log_flows(self, k_end: int, styles: bool, final: bool) -> None:
-        """The audit's p and nu at the shape steps whose windows the logs now hold (their own timelines'
-        rows: shape steps only).
+        """The audit's p and nu at the sampled steps whose windows the logs now hold (their own timelines'
+        rows: the sampled steps only, one after a shape step, two for the marching).
 
         Each call of the audit costs a fixed time (the mesh's modes; for the graph audit the matrix
         exponentials of every mode), so the flows are computed at most once per ten times the last
