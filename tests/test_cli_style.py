@@ -13,11 +13,14 @@ import argparse
 import io
 import json
 import sys
+from pathlib import Path
 
 import pytest
 
 from vdcgraph.cli import COMMANDS, EXIT_HELP, _Bounded, build_parser, main
 from vdcgraph.description import bundled_robots
+
+REPO = Path(__file__).resolve().parents[1]
 
 SWEEP = """\
 schema_version: 1
@@ -26,6 +29,18 @@ robot: {robust: system1_robust}
 grid:
   link.EI: {values: [300, 500]}
 """
+
+
+def _small_plant_set_robot(tmp_path) -> str:
+    """system1_damped with a plant set of 2 members (59 in the bundled file): tune's CLI style (--json, --quiet,
+    progress) is what is checked here, not the tuning (tests/analysis/test_plant_set.py), and each ``tune`` run
+    certifies its plant set three times (5.5 s a run with the bundled set, under 1 s with this one)."""
+    text = (REPO / "robots" / "system1_damped.yaml").read_text()
+    head, sep, _ = text.partition("\nplant_set:")
+    assert sep, "system1_damped has no plant_set"
+    path = tmp_path / "system1_damped_small_set.yaml"
+    path.write_text(head + sep + "\n  grid:\n    zeta: [2.0e-3]\n    EI_scale: [0.8, 1.25]\n  modes: 2\n  band: 0.3\n")
+    return str(path)
 
 
 def _parsers() -> dict[str, argparse.ArgumentParser]:
@@ -37,6 +52,8 @@ def _parsers() -> dict[str, argparse.ArgumentParser]:
 def _quick_argv(name: str, tmp_path) -> list[str]:
     """A cheap, valid invocation of each command (all of them: a new command must be added here)."""
     (tmp_path / "s.yaml").write_text(SWEEP)
+    if name == "tune":
+        return ["tune", _small_plant_set_robot(tmp_path), "--evals", "2", "--out", str(tmp_path / "tune")]
     return {
         "validate": ["validate", "paper_system1"],
         "robots": ["robots"],
@@ -46,7 +63,6 @@ def _quick_argv(name: str, tmp_path) -> list[str]:
         "stability": ["stability", "system1_robust"],
         "audit": ["audit", "system1_robust", "--duration", "0.05", "--no-mesh-study", "--out", str(tmp_path / "a")],
         "sweep": ["sweep", str(tmp_path / "s.yaml"), "--workers", "0", "--no-report", "--out", str(tmp_path / "sw")],
-        "tune": ["tune", "system1_damped", "--evals", "2", "--out", str(tmp_path / "tune")],
     }[name]
 
 
