@@ -27,7 +27,7 @@ import subprocess
 import sys
 import tempfile
 import time
-from collections.abc import Callable
+from collections.abc import Callable, Iterator
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -36,8 +36,11 @@ ROBOTS = REPO / "robots"
 MEMORY_LIMIT = 2 * 1024**3
 """Address-space limit of every case [bytes] (the issue's "no process over 2 GB")."""
 
+# Each case's interpreter starts as one started from a terminal would: Ctrl-C raises KeyboardInterrupt even
+# when the harness inherited SIGINT ignored (a background job of a non-interactive shell, as in .ci/run).
 _LAUNCH = (
-    "import resource, sys\n"
+    "import resource, signal, sys\n"
+    "signal.signal(signal.SIGINT, signal.default_int_handler)\n"
     f"resource.setrlimit(resource.RLIMIT_AS, ({MEMORY_LIMIT}, {MEMORY_LIMIT}))\n"
     "from vdcgraph.cli import main\n"
     "sys.exit(main(sys.argv[1:]))\n"
@@ -188,6 +191,24 @@ def run_case(case: Case, scratch: Path | None = None) -> Outcome:
     stderr = "\n".join(se.read_text(errors="replace") for _, se in logs)
     rc = rcs[0] if len(set(rcs)) == 1 else max(rcs, key=lambda r: r not in case.expect)
     return Outcome(rc, stdout, stderr, seconds, timed_out, outside, orphans, work)
+
+
+def run_cases(chosen: list[Case], jobs: int = 1) -> Iterator[tuple[Case, Outcome]]:
+    """Run the cases, ``jobs`` at a time (each in its own scratch tree and process group, so they are
+    independent); yields ``(case, outcome)`` in the order of ``chosen``.
+
+    A case's time is mostly the start-up of its fresh interpreter (importing numpy, scipy and networkx is
+    about 0.45 s of the 0.5 s most cases take), which is the process boundary the corpus checks (exit status,
+    stderr, signals, the memory limit): running cases side by side keeps it and uses the other core.
+    """
+    if jobs <= 1:
+        for case in chosen:
+            yield case, run_case(case)
+        return
+    from concurrent.futures import ThreadPoolExecutor  # the cases are subprocesses: threads only wait
+
+    with ThreadPoolExecutor(max_workers=jobs) as pool:
+        yield from zip(chosen, pool.map(run_case, chosen))
 
 
 def problems(case: Case, o: Outcome) -> list[str]:
@@ -657,12 +678,12 @@ def main() -> int:
     ap.add_argument("--fast", action="store_true", help="skip the slow cases")
     ap.add_argument("--not-quick", action="store_true",
                     help="skip the QUICK cases (pytest runs them: tests/hostile/test_corpus.py)")
+    ap.add_argument("--jobs", type=int, default=1, metavar="N", help="run N cases at a time (default 1)")
     a = ap.parse_args()
     chosen = [x for x in cases() if a.k in x.id and not (a.fast and x.slow) and not (a.not_quick and x.id in QUICK)]
     bad = 0
     t0 = time.monotonic()
-    for case in chosen:
-        o = run_case(case)
+    for case, o in run_cases(chosen, a.jobs):
         why = problems(case, o)
         bad += bool(why)
         mark = "BAD " if why else "ok  "
