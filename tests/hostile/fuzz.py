@@ -62,11 +62,11 @@ def main() -> int:
     ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     ap.add_argument("--seed", type=int, default=0)
     ap.add_argument("--count", type=int, default=20, help="robots to draw (each run twice)")
+    ap.add_argument("--jobs", type=int, default=1, metavar="N", help="run N cases at a time (default 1)")
     a = ap.parse_args()
     chosen = cases(a.seed, a.count)
     bad = 0
-    for case in chosen:
-        o = corpus.run_case(case)
+    for case, o in corpus.run_cases(chosen, a.jobs):
         why = corpus.problems(case, o)
         if why:
             bad += 1
