@@ -24,13 +24,14 @@ grid:
   plant.zeta: [0.001, 0.002, 0.005]
 """
 
-# slower points (the marching law's larger state) so that a kill lands while points are being computed
+# slower points (the marching law's larger state) so that a kill lands while points are being computed;
+# 12 points are one a task (engine._batch_size) as 24 were: at the kill (3 done) 9 are queued or running
 SLOW = """\
 schema_version: 1
 name: slow
 robot: paper_system1
 grid:
-  link.EI: {logspace: [200, 2000, 24]}
+  link.EI: {logspace: [200, 2000, 12]}
 """
 
 
@@ -114,9 +115,9 @@ def test_a_killed_worker_loses_no_point_and_duplicates_none():
     finally:
         c.close()
         cluster.close()
-    assert seen == list(range(1, 25))  # every point reported once
-    assert table.column("point").to_pylist() == list(range(24))
-    assert table.column("error").null_count == 24
+    assert seen == list(range(1, 13))  # every point reported once
+    assert table.column("point").to_pylist() == list(range(12))
+    assert table.column("error").null_count == 12
     _same(table, reference)
 
 
