@@ -212,12 +212,14 @@ def test_two_links_rigid_limit_equals_rigid_inverse_dynamics(robot_variant):
 
 
 def test_two_links_rigid_computed_torque_tracks_worse(two_link_run):
-    """Versus doing nothing: rigid computed torque on the same plant and move (same filter on its feedback)."""
-    model = two_link_run.model
+    """Versus doing nothing: rigid computed torque on the same plant and move (same filter on its feedback).
+    Both are compared up to half a second after the move, so computed torque is run that long only."""
+    model = two_link_run.model.with_overrides(simulation={"duration": MOVE2 + 0.5})
     ct = vdcgraph.simulate(model, controller=RigidComputedTorqueTwoLink.of(model, w_c=5.0))
     assert not ct.summary["diverged"]
     t = ct.t
-    e_vdc, e_ct = two_link_run.series["tip_error"], ct.series["tip_error"]
+    e_vdc, e_ct = two_link_run.series["tip_error"][:t.size], ct.series["tip_error"]
+    assert np.array_equal(two_link_run.t[:t.size], t)
     assert e_ct[t <= MOVE2].max() > 4.0 * e_vdc[t <= MOVE2].max()  # measured 1.39 mm vs 0.27 mm
     after = (t >= MOVE2) & (t <= MOVE2 + 0.5)
     assert e_ct[after].max() > 1.3 * e_vdc[after].max()  # measured 2.83e-4 m vs 1.81e-4 m
