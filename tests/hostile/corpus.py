@@ -193,22 +193,25 @@ def run_case(case: Case, scratch: Path | None = None) -> Outcome:
     return Outcome(rc, stdout, stderr, seconds, timed_out, outside, orphans, work)
 
 
-def run_cases(chosen: list[Case], jobs: int = 1) -> Iterator[tuple[Case, Outcome]]:
+def run_cases(chosen: list[Case], jobs: int = 1,
+              scratch: Callable[[Case], Path] | None = None) -> Iterator[tuple[Case, Outcome]]:
     """Run the cases, ``jobs`` at a time (each in its own scratch tree and process group, so they are
-    independent); yields ``(case, outcome)`` in the order of ``chosen``.
+    independent); yields ``(case, outcome)`` in the order of ``chosen``. ``scratch(case)``: the existing
+    folder to run a case in (default: a fresh temporary one each).
 
     A case's time is mostly the start-up of its fresh interpreter (importing numpy, scipy and networkx is
     about 0.45 s of the 0.5 s most cases take), which is the process boundary the corpus checks (exit status,
     stderr, signals, the memory limit): running cases side by side keeps it and uses the other core.
     """
+    dirs = [None if scratch is None else scratch(case) for case in chosen]  # (made here, not in the threads)
     if jobs <= 1:
-        for case in chosen:
-            yield case, run_case(case)
+        for case, d in zip(chosen, dirs):
+            yield case, run_case(case, d)
         return
     from concurrent.futures import ThreadPoolExecutor  # the cases are subprocesses: threads only wait
 
     with ThreadPoolExecutor(max_workers=jobs) as pool:
-        yield from zip(chosen, pool.map(run_case, chosen))
+        yield from zip(chosen, pool.map(run_case, chosen, dirs))
 
 
 def problems(case: Case, o: Outcome) -> list[str]:
