@@ -1,8 +1,12 @@
 """The hostile-input corpus (issue 20) under pytest: one test per case of :mod:`tests.hostile.corpus`.
 
 Each case is a subprocess with a 2 GB address-space limit and a timeout; see the corpus module for what
-"clean" means. By default the cases of ``corpus.QUICK`` run (every kind, about 30 s); all of them with
+"clean" means. By default the cases of ``corpus.QUICK`` run (every kind, about 20 s of CPU); all of them with
 ``VDCGRAPH_SLOW=1``, and always with ``python tests/hostile/corpus.py`` (run by ``.ci/run``).
+
+The selected cases run once, :data:`JOBS` at a time, in a module fixture (each case is an independent
+subprocess, most of whose time is its interpreter's start-up: two at a time use both cores); each case's test
+then checks its own outcome, so that every case still passes or fails by itself.
 """
 
 from __future__ import annotations
@@ -20,12 +24,22 @@ SLOW = os.environ.get("VDCGRAPH_SLOW") == "1"
 CASES = corpus.cases()
 # Only the cases that run are collected (no skipped tests): the others run in tests/hostile/corpus.py.
 RUN = [c for c in CASES if SLOW or c.id in corpus.QUICK]
+JOBS = 2
+
+
+@pytest.fixture(scope="module")
+def outcomes(request: pytest.FixtureRequest, tmp_path_factory: pytest.TempPathFactory) -> dict[str, corpus.Outcome]:
+    """The outcome of every selected case of test_case_is_clean (only those: ``-k`` runs just its cases)."""
+    wanted = {item.callspec.params["case"].id for item in request.session.items
+              if item.module is request.module and getattr(item, "originalname", "") == "test_case_is_clean"}
+    chosen = [c for c in RUN if c.id in wanted]
+    return {case.id: o for case, o in corpus.run_cases(chosen, JOBS, scratch=lambda c: tmp_path_factory.mktemp(c.id))}
 
 
 @pytest.mark.slow
 @pytest.mark.parametrize("case", RUN, ids=[c.id for c in RUN])
-def test_case_is_clean(case: corpus.Case, tmp_path: Path) -> None:
-    outcome = corpus.run_case(case, tmp_path)
+def test_case_is_clean(case: corpus.Case, outcomes: dict[str, corpus.Outcome]) -> None:
+    outcome = outcomes[case.id]
     assert corpus.problems(case, outcome) == [], outcome.stderr[-2000:]
 
 
