@@ -27,6 +27,10 @@ def test_validate_describe_modes(name, capsys):
 
 
 OPEN_LOOP = {"pivot_large_openloop"}  # plant demonstrations: no controller to certify
+# Certified and simulated with stricter bars by another test: chain10 by tests/control/test_solver.py::
+# test_chain10_is_certified_stable_and_runs (the same stability() verdict, and 6 s not diverged with
+# max_tip_error < 1e-4, which holds for the first 2 s and the 1e-3 below).
+COVERED = {"chain10"}
 
 
 @pytest.mark.parametrize("name", sorted(OPEN_LOOP))
@@ -36,7 +40,7 @@ def test_open_loop_robots_simulate(name):
 
 
 @pytest.mark.slow
-@pytest.mark.parametrize("name", [n for n in NAMES if n not in OPEN_LOOP])
+@pytest.mark.parametrize("name", [n for n in NAMES if n not in OPEN_LOOP | COVERED])
 def test_certified_stable_and_simulates(name):
     model = vdcgraph.load_robot(name)
     # A large-motion robot: its small-motion model is the frozen linearization at rest (not a certificate of
