@@ -48,6 +48,30 @@ def test_robust_law_slowest_eigenvalue_is_the_integral_mode():
                for e in other.least_stable)
 
 
+def test_slow_integral_mode_is_not_taken_for_structural():
+    """System II's tip integral (49) (k_fI = 0.108 N/m) is a genuine slow mode, 4.8e-7 from 1 per sample: its
+    coupling to the plant is so small that the null-space count of structural directions can include it
+    (system2_damped, whose band-pass filter states are badly scaled, has one count too many). It must stay
+    the least-stable eigenvalue, the damping paths (no gain at 0 Hz) must not move it, and without k_fI and
+    k_mI it must be gone; only eigenvalues at 1 to round-off are structural."""
+    robust = stability(vdcgraph.load_robot("system2_robust"))
+    damped_model = vdcgraph.load_robot("system2_damped")
+    damped = stability(damped_model)
+    for r in (robust, damped):
+        slowest = r.least_stable[0]
+        assert slowest.where == "controller: integral of the tip velocity error (49)"
+        assert 1.0 - slowest.magnitude == pytest.approx(4.8e-7, rel=0.05)
+        assert r.spectral_radius == slowest.magnitude
+        assert len(r.structural) == 2
+        assert all(abs(complex(e.real, e.imag) - 1.0) < 1e-9 for e in r.structural)
+    assert 1.0 - damped.spectral_radius == pytest.approx(1.0 - robust.spectral_radius, rel=0.01)
+    tip = damped_model.subsystem("tip").params
+    without = dataclasses.replace(tip, k_fI=0.0, k_mI=0.0)
+    subs = tuple(dataclasses.replace(s, params=without) if s.name == "tip" else s for s in damped_model.subsystems)
+    other = stability(dataclasses.replace(damped_model, subsystems=subs))
+    assert other.spectral_radius < 1.0 - 1e-4  # the next-slowest modes: 5e-4 from 1
+
+
 @pytest.mark.parametrize("name", ["paper_system1", "paper_system2"])
 def test_paper_law_stable_on_truncated_plant(name):
     report = stability(vdcgraph.load_robot(name))

@@ -158,6 +158,13 @@ def _group(label: str) -> str:
     return label
 
 
+# A structural eigenvalue is 1 to round-off: within 2e-10 of 1 on every bundled robot (system1_damped: 1.7e-10,
+# the others 1e-15 to 5e-12). Genuine slow modes sit much farther: the slowest, System II's tip integral (49)
+# (k_fI = 0.108 N/m), is 4.8e-7 from 1 (-4.8e-4 /s); the next ones 4.5e-5 and more. 1e-8 (a decay of 1e-5 /s at
+# 1 kHz) separates the two by 50x either way. (It was 1e-6, which took System II's integral mode for structural
+# when the null-space count below was one too high: system2_damped reported 0.9995009 instead of 0.9999995.)
+_STRUCTURAL_TOL = 1e-8
+
 _STRUCTURAL_NOTE = ("rigid offsets (a shift, a tilt) of the controller's stored required positions (tip "
                     "integrators, the stored field or the jet filters' copies): the required velocities and "
                     "wrenches, differences of that memory, do not see them, and neither does the plant")
@@ -171,8 +178,13 @@ def _structural(A: NDArray[np.float64], lam: NDArray[np.complex128], n_plant: in
     ``A[:, ctrl] - [0; I]`` (columns normalized, since the states' scales differ by decades) and set aside
     that many of the eigenvalues closest to 1. Testing computed eigenvectors instead is unreliable: a
     repeated unit eigenvalue next to slow modes has ill-determined eigenvectors.
+
+    The count is only an upper bound: the states' scales differ by decades, so a direction that does move the
+    plant, but through a small gain (a tip integral (49)-(50)) or through badly scaled filter rows, can fall
+    under the rank tolerance. Only eigenvalues within :data:`_STRUCTURAL_TOL` of 1 (round-off) are therefore
+    candidates: a slow mode that the plant sees is never set aside however small its coupling.
     """
-    cluster = [int(i) for i in np.argsort(np.abs(lam - 1.0)) if abs(lam[i] - 1.0) < 1e-6]
+    cluster = [int(i) for i in np.argsort(np.abs(lam - 1.0)) if abs(lam[i] - 1.0) < _STRUCTURAL_TOL]
     if not cluster:
         return set()
     n = A.shape[0]
