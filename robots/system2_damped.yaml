@@ -1,9 +1,12 @@
 # System II of the seed paper with the robust law (system2_robust) plus active vibration damping (issue 17,
-# docs/damping.md): as robots/system1_damped.yaml, two band-pass paths on collocated combinations of the
-# base's velocity errors e_f + w e_m driving f_B and m_B in the ratio 1 : w; started from w = 0.865 m (nulls
-# mode 2) around mode 1 and w = 0.618 m (nulls mode 3) around mode 2 (the free-free beam's shape ratios,
-# 0.127 l), then tuned by `vdcgraph tune` (400 + 300 evaluations). Mode 1 is damped robustly; mode 2
-# (203 Hz, where the 1 ms loop lags 73 degrees) is not: see docs/damping.md.
+# docs/damping.md): as robots/system1_damped.yaml, a band-pass pair on the collocated combination e_f + w e_m
+# of the base's velocity errors around mode 1 (started from w = 0.865 m, which nulls mode 2), and for mode 2
+# (203 Hz) a PPF pair (issue 17's form) on e_f + w e_m with w near 0.618 m, the ratio that nulls mode 3
+# (398 Hz). At 203 Hz the loop lags a velocity feedback by about 77 degrees (the backward difference (38) and
+# the hold): a band-pass (phase 0 at its centre, less in its zero-order-hold form) cannot make that up; the
+# PPF (a negative resonance behind a double real pole) leads by 116 degrees there, 80 in its zero-order-hold
+# form, and so damps mode 2 (docs/damping.md).
+# Both pairs were tuned by `vdcgraph tune --mode2-weight 10` (400 + 400 evaluations).
 # Certified on every member:  vdcgraph stability robots/system2_damped.yaml --plant-set
 schema_version: 1
 name: system2_damped
@@ -52,15 +55,15 @@ controller:
   base_damper: {type: filtered, order: 4, cutoff: 10.0}   # 4 x first order at 10 Hz on the velocity errors
   damping:                           # active paths in parallel to the base dampers (docs/damping.md)
     f_B:
-      - {type: band_pass, gain: 6574.59, frequency: 92.4283, zeta: 0.696407, rolloff: 1, rolloff_cutoff: 320.289,
-         mix: {f_B: 1, m_B: 0.86847}}  # mode 1 [N s/m, Hz, -, -, Hz] on e_f + w e_m [w: m]
-      - {type: band_pass, gain: 4710.1, frequency: 386.557, zeta: 0.235948, rolloff: 1, rolloff_cutoff: 453.047,
-         mix: {f_B: 1, m_B: 0.576696}}    # around mode 2 (w near the 0.618 m that nulls mode 3)
+      - {type: band_pass, gain: 6688.76, frequency: 102.895, zeta: 0.646769, rolloff: 1, rolloff_cutoff: 436.685,
+         mix: {f_B: 1, m_B: 0.876053}}  # mode 1 [N s/m, Hz, -, -, Hz] on e_f + w e_m [w: m]
+      - {type: ppf, gain: 4349.74, frequency: 209.117, zeta: 0.189215, corner: 276.002,
+         mix: {f_B: 1, m_B: 0.622148}}    # mode 2 [N s/m, Hz, -, Hz] (w: nulls mode 3)
     m_B:
-      - {type: band_pass, gain: 3268.39, frequency: 92.4283, zeta: 0.696407, rolloff: 1, rolloff_cutoff: 320.289,
-         mix: {f_B: 1, m_B: 0.86847}}  # [N s, ...]: the collocated partner
-      - {type: band_pass, gain: 3164.3, frequency: 386.557, zeta: 0.235948, rolloff: 1, rolloff_cutoff: 453.047,
-         mix: {f_B: 1, m_B: 0.576696}}
+      - {type: band_pass, gain: 3412.71, frequency: 102.895, zeta: 0.646769, rolloff: 1, rolloff_cutoff: 436.685,
+         mix: {f_B: 1, m_B: 0.876053}}  # [N s, ...]: its partner on m_B
+      - {type: ppf, gain: 946.423, frequency: 209.117, zeta: 0.189215, corner: 276.002,
+         mix: {f_B: 1, m_B: 0.622148}}
 
 plant:
   elements: 20           # Hermite elements per link: converged (first modes to 1e-5)

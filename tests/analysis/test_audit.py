@@ -292,3 +292,24 @@ def test_a_run_saved_as_npz_is_audited_like_a_csv_one(tmp_path):
     (run / "timeseries.npz").write_bytes(b"PK\x03\x04 not a zip")
     with pytest.raises(ConfigError, match="is not the archive simulate --format npz writes"):
         audit_run_dir(run, mesh_study=False)
+
+
+def test_system2_damped_audits_as_system2_robust():
+    """system2_damped (a band-pass pair around mode 1, a PPF pair around mode 2): its cuts and budgets get the
+    verdicts of system2_robust (the base cut and the budgets pass; the tip cut warns for the jet filter, as
+    without the paths, by the same amount), the law identity holds with the paths booked as theirs."""
+    from vdcgraph.analysis.audit import evaluate_graph, record
+
+    verdicts = []
+    for name in ("system2_robust", "system2_damped"):
+        _, flows = record(vdcgraph.load_robot(name), 3.0)
+        checks, _, _ = evaluate_graph(flows)
+        verdicts.append({c.id: c for c in checks})
+    robust, damped = verdicts
+    assert damped["outer.base.T"].details["law_identity_error"] < 1e-6
+    for cid in ("cut.base.T->link.B", "budget.link", "budget.tip"):
+        assert damped[cid].verdict == "pass", damped[cid].reason
+    tip = "cut.link.T->tip.B"
+    assert damped[tip].verdict == robust[tip].verdict
+    assert damped[tip].value == pytest.approx(robust[tip].value, rel=0.05)
+    assert damped["damping.base.T"].kind == "path"

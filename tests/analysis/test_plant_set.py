@@ -81,9 +81,9 @@ def test_certified_on_every_member_with_worst_mode1_damping_above_005(name):
     assert untuned.mode_minimum(0) < 0.005  # the plant's own damping, about
 
 
-# Issue 17 asks 10x for both. System II reaches about 6x only: its mode 2 (203 Hz, a quarter of the
-# impulse's tip motion) is not damped by the base paths (docs/damping.md); the bound guards what it does.
-IMPULSE_SPEEDUP = {"system1_damped": 10.0, "system2_damped": 5.0}
+# Issue 17 asks 10x for both (measured: System I 11.8x, System II 22.5x: its PPF pair damps mode 2, a
+# quarter of the impulse's tip motion).
+IMPULSE_SPEEDUP = {"system1_damped": 10.0, "system2_damped": 10.0}
 
 
 @pytest.mark.parametrize("name", DAMPED)

@@ -107,3 +107,17 @@ def test_a_user_transfer_function_equals_the_same_band_pass():
                               f"den: [1, {0.8 * w!r}, {w * w!r}]}}\n"), "b.yaml")
     Ma, Mb = build_controller(a).M, build_controller(b).M
     assert np.allclose(Ma, Mb, rtol=1e-9, atol=1e-9 * np.abs(Ma).max())
+
+
+def test_a_static_gain_path_has_no_state():
+    """A transfer function of degree 0 is a gain: no filter state (tf2ss's realization would add one at s = 0,
+    a unit eigenvalue of the closed loop that stability would have to set aside)."""
+    from vdcgraph.analysis.stability import stability
+
+    A, B, C, D = discretize(np.array([0.0, 3.0]), np.array([2.0]), 1e-3)
+    assert A.shape == (0, 0) and B.shape == (0, 1) and C.shape == (1, 0) and D[0, 0] == 1.5
+    model = load_robot_text(_text("  damping: {f_B: {type: transfer_function, num: [0.5], den: [1.0]}}\n"), "g.yaml")
+    bare = load_robot(ROBOTS / "system1_robust.yaml")
+    assert build_controller(model).n_state == build_controller(bare).n_state
+    rep = stability(model)
+    assert rep.verdict == "stable" and len(rep.structural) == 2

@@ -42,14 +42,17 @@ def discretize(num: Array, den: Array, dT: float) -> tuple[Array, Array, Array, 
 
     Returns the discrete ``(A, B, C, D)`` of ``x+ = A x + B e``, ``d = C x + D e`` (single input, single
     output; controllable canonical realization of ``scipy.signal.tf2ss``, balanced by the transform
-    ``cont2discrete`` keeps).
+    ``cont2discrete`` keeps). A static gain (``den`` of degree 0) has no state. A strictly proper filter has
+    ``D = 0``: its output answers the error one sample later, a lag of up to one more sample on top of the
+    loop's (docs/damping.md).
     """
     import scipy.signal
 
+    den = np.trim_zeros(np.asarray(den, float), "f")
+    if den.size == 1:  # a static gain: no state (tf2ss would give one at s = 0, a unit eigenvalue of the loop)
+        num = np.trim_zeros(np.asarray(num, float), "f")
+        return np.zeros((0, 0)), np.zeros((0, 1)), np.zeros((1, 0)), np.array([[float(num[-1]) / den[0] if num.size else 0.0]])
     A, B, C, D = scipy.signal.tf2ss(num, den)
-    n = A.shape[0]
-    if n == 0:
-        return np.zeros((0, 0)), np.zeros((0, 1)), np.zeros((1, 0)), np.atleast_2d(D).astype(float)
     Ad, Bd, Cd, Dd, _ = scipy.signal.cont2discrete((A, B, C, D), dT, method="zoh")
     return np.asarray(Ad, float), np.asarray(Bd, float), np.asarray(Cd, float), np.asarray(Dd, float)
 

@@ -10,24 +10,35 @@ __all__ = ["eigenvalue_figure", "impulse_figure"]
 
 
 def impulse_figure(imp: dict[str, Any], title: str) -> Any:
-    """The tip's flexible deflection after a base impulse, untuned and tuned, with their 10x times."""
+    """The tip's flexible deflection after a base impulse, untuned and tuned, with their 10x times: the whole
+    run, and its first stretch (four times the tuned law's 10x time) where the tuned response lives."""
     import matplotlib
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
+    import numpy as np
 
-    fig, ax = plt.subplots(figsize=(8, 3.6))
+    fig, axes = plt.subplots(1, 2, figsize=(11, 3.6), gridspec_kw={"width_ratios": [3, 2]})
     t = imp["t"]
-    for key, colour in (("untuned", "tab:gray"), ("tuned", "tab:blue")):
-        t10 = imp[f"{key}_t10"]
-        ax.plot(t, imp[key] * 1e6, color=colour, lw=0.7,
-                label=f"{key}: falls 10x in {t10:.3g} s" if math.isfinite(t10) else f"{key}: not within {t[-1]:.3g} s")
-        if math.isfinite(t10):
-            ax.axvline(t10, color=colour, ls="--", lw=0.8)
-    ax.set_xlabel("t [s]")
-    ax.set_ylabel("flexible tip deflection [um]")
-    ax.set_title(f"{title}: 1 N impulse of {imp['input']} (speed-up {imp['speedup']:.3g}x)")
-    ax.legend(loc="upper right")
+    tb = imp["tuned_t10"]
+    zoom = min(float(t[-1]), 4.0 * tb) if math.isfinite(tb) and tb > 0 else float(t[-1])
+    for ax, end in zip(axes, (float(t[-1]), zoom)):
+        k = np.searchsorted(t, end) + 1
+        for key, colour in (("untuned", "tab:gray"), ("tuned", "tab:blue")):
+            t10 = imp[f"{key}_t10"]
+            ax.plot(t[:k], imp[key][:k] * 1e6, color=colour, lw=0.7,
+                    label=f"{key}: falls 10x in {t10:.3g} s" if math.isfinite(t10) else f"{key}: not within {t[-1]:.3g} s")
+            if math.isfinite(t10) and t10 <= end:
+                ax.axvline(t10, color=colour, ls="--", lw=0.8)
+        peak = float(np.abs(imp["tuned"]).max()) * 1e6
+        for y in (peak / 10, -peak / 10):
+            ax.axhline(y, color="k", lw=0.5, ls=":")
+        ax.set_xlabel("t [s]")
+    axes[0].set_ylabel("flexible tip deflection [um]")
+    axes[0].set_title(f"{title}: 1 N impulse of {imp['input']} (speed-up {imp['speedup']:.3g}x)", fontsize=10)
+    axes[1].set_title(f"the first {zoom:.3g} s (dotted: a tenth of the tuned peak)", fontsize=10)
+    axes[0].legend(loc="upper right", fontsize=8)
+    fig.tight_layout()
     return fig
 
 
