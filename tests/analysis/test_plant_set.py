@@ -122,7 +122,7 @@ def test_bad_plant_set_is_located():
                                                                "{log_uniform: [0, 1.0e-2]}")
     with pytest.raises(ConfigError) as info:
         load_robot_text(text, "p.yaml")
-    assert "a > 0" in str(info.value)
+    assert "0 < a" in str(info.value)
 
 
 def test_tuned_text_writes_the_numbers_over_the_file():
@@ -160,3 +160,35 @@ def test_cli_tune_bad_flags(capsys):
 def test_cli_tune_needs_paths(tmp_path, capsys):
     assert main(["tune", str(ROBOTS / "system1_robust.yaml"), "--evals", "5", "--out", str(tmp_path / "t")]) == 2
     assert "controller.damping is empty" in capsys.readouterr().err
+
+
+def test_payload_members_change_the_plant_only():
+    """plant_set: {grid: {payload: [...]}}: each member's plant carries the payload at the end effector (its
+    first flexible frequency drops as a free-free beam's with a tip mass), the controller is the file's."""
+    text = (ROBOTS / "system1_damped.yaml").read_text()
+    grid = "  grid:\n    zeta: [5.0e-4, 2.0e-3, 1.0e-2]\n    EI_scale: [0.8, 1.0, 1.25]\n"
+    assert grid in text
+    text = text.replace(grid, "  grid:\n    payload: [0.0, 0.1425]\n    payload_inertia: [0.0, 1.0e-3]\n").replace(
+        "count: 50", "count: 3").replace("EI_scale: {uniform: [0.8, 1.25]}", "payload: {uniform: [0.0, 0.2]}")
+    model = load_robot_text(text, "payload_set.yaml")
+    members = model.plant_set.members(model.plant)
+    assert [(m["payload"], m["payload_inertia"]) for m in members[:4]] == [
+        (0.0, 0.0), (0.0, 1e-3), (0.1425, 0.0), (0.1425, 1e-3)]
+    assert all(0.0 <= m["payload"] <= 0.2 for m in members[4:]) and len({m["payload"] for m in members[4:]}) == 3
+    rep = certify_plant_set(model, members[:3])
+    f1 = [m.mode_hz[0] for m in rep.members]
+    assert f1[1] < f1[0] and f1[2] < f1[0]  # inertia and mass both lower mode 1
+    assert f1[2] < 0.95 * f1[0]  # a tenth of the link's 1.425 kg at a free tip: mode 1 drops by several %
+    nominal = plant_mod.build_plant(model)
+    heavy = plant_mod.build_plant(dataclasses.replace(model, plant=dataclasses.replace(model.plant, payload=0.1425)))
+    assert heavy.assembly.M.sum() == pytest.approx(nominal.assembly.M.sum() + 0.1425, rel=1e-12)  # sum: the mass
+    assert "payload" in rep.text()
+
+
+def test_payload_on_the_large_motion_plant_is_located():
+    text = (ROBOTS / "rotary_large.yaml").read_text()
+    assert "plant:\n" in text
+    text = text.replace("plant:\n", "plant:\n  payload: 0.5\n", 1)
+    with pytest.raises(ConfigError) as info:
+        load_robot_text(text, "p.yaml")
+    assert str(info.value).startswith("p.yaml:") and "plant.payload" in str(info.value) and "small-motion" in str(info.value)

@@ -161,3 +161,64 @@ controller:
 plant: {elements: 20, flexible_modes: all, zeta: 0}
 simulation: {dt: 1e-3, duration: 0.5}
 """
+
+
+def _tip_body_roots(alpha: float, beta: float, count: int = 2) -> np.ndarray:
+    """Roots lambda = k l of a clamped-free Euler-Bernoulli beam carrying at its tip a mass m = alpha rho l and
+    a rotary inertia J = beta rho l^3. X = a (cosh kx - cos kx) + b (sinh kx - sin kx) satisfies the clamp;
+    Hamilton's principle gives at l: EI X''' = -m w^2 X and EI X'' = J w^2 X' (w^2 = EI k^4 / rho), i.e.
+    X'''/k^3 + alpha lam X = 0 and X''/k^2 - beta lam^3 X'/k = 0; the roots of their determinant, bracketed."""
+    import scipy.optimize
+
+    def det(lam: float) -> float:
+        ch, sh, c, s = np.cosh(lam), np.sinh(lam), np.cos(lam), np.sin(lam)
+        # X, X', X'', X''' at l (per unit k^n) for the shapes (cosh - cos) and (sinh - sin)
+        X = np.array([ch - c, sh - s])
+        X1 = np.array([sh + s, ch - c])
+        X2 = np.array([ch + c, sh + s])
+        X3 = np.array([sh - s, ch + c])
+        rows = np.array([X3 + alpha * lam * X, X2 - beta * lam**3 * X1])
+        return float(np.linalg.det(rows)) / np.cosh(lam) ** 2
+
+    grid = np.linspace(0.05, 12.0, 4000)
+    vals = [det(x) for x in grid]
+    roots = [scipy.optimize.brentq(det, grid[i], grid[i + 1], xtol=1e-14)
+             for i in range(grid.size - 1) if vals[i] * vals[i + 1] < 0]
+    return np.array(roots[:count])
+
+
+@pytest.mark.parametrize("payload, inertia", [(0.0, 0.0), (0.7125, 0.0), (2.85, 0.0), (0.7125, 0.2)])
+def test_payload_lowers_the_clamped_free_frequencies_as_the_tip_body_equation(payload, inertia):
+    """plant.payload (and payload_inertia) at the end effector against the clamped-free beam with a tip body:
+    for a point mass the textbook equation 1 + cos(bl) cosh(bl) + (m / (rho l)) bl (cos bl sinh bl -
+    sin bl cosh bl) = 0, and with rotary inertia its extension, both from the determinant of the tip conditions
+    and checked against the published equations; the first two modes to 1e-5 (20 elements)."""
+    from vdcgraph.graph.load import load_robot_text
+    from vdcgraph.plant import natural_frequencies
+
+    rho, EI, l = 0.95, 500.0, 1.5
+    model = load_robot_text(f"""
+schema_version: 1
+name: clamped_payload
+subsystems:
+  base: {{type: base, actuation: clamped}}
+  link: {{type: flexible_link, rho: {rho}, EI: {EI}, length: {l}}}
+  tip: {{type: end_effector, lambda_f: 0, lambda_m: 0}}
+connections: [[base.T, link.B], [link.T, tip.B]]
+controller: {{type: open_loop}}
+plant: {{elements: 20, payload: {payload}, payload_inertia: {inertia}}}
+""", "payload.yaml")
+    alpha, beta = payload / (rho * l), inertia / (rho * l**3)
+    lam = _tip_body_roots(alpha, beta)
+    for b in lam:  # the published frequency equation of a tip mass with rotary inertia (beta = 0: the one above)
+        c, s, ch, sh = np.cos(b), np.sin(b), np.cosh(b), np.sinh(b)
+        eq = 1 + c * ch + alpha * b * (c * sh - s * ch) - beta * b**3 * (ch * s + sh * c) + alpha * beta * b**4 * (1 - c * ch)
+        assert abs(eq) < 1e-9 * ch
+    if payload == inertia == 0.0:
+        assert np.allclose(lam, CLAMPED_FREE[:2], atol=1e-6)
+    omega, n_rigid = natural_frequencies(model)
+    assert n_rigid == 0
+    exact = _omega_exact(lam, EI, rho, l)
+    assert np.all(np.abs(omega[:2] / exact - 1.0) < 1e-5), (omega[:2], exact)
+    if payload:  # a real shift, far beyond the tolerance: half and twice the link's mass lower mode 1 by 30-50 %
+        assert omega[0] < 0.8 * _omega_exact(CLAMPED_FREE[:1], EI, rho, l)[0]

@@ -1,8 +1,8 @@
 """Certification over a declared family of plants, and the damping metric of issue 17.
 
 A robot's ``plant_set:`` (:class:`vdcgraph.description.damping.PlantSet`) lists plants that differ from the
-controller's model in ``EI_scale``, ``rho_scale`` and ``zeta``. The controller does not depend on the plant
-section, so it is built once and every member's sampled closed loop is certified exactly by
+controller's model in ``EI_scale``, ``rho_scale``, ``zeta`` and a payload at the end effector (``payload``,
+``payload_inertia``). The controller does not depend on the plant section, so it is built once and every member's sampled closed loop is certified exactly by
 :func:`vdcgraph.analysis.stability.stability` (the same one-step map ``simulate`` runs).
 
 The damping metric, per flexible plant mode i of a member: the smallest damping ratio
@@ -27,7 +27,7 @@ import scipy.linalg
 from numpy.typing import NDArray
 
 __all__ = ["MemberResult", "PlantSetReport", "certify_plant_set", "closed_loop", "eigen", "impulse_decay",
-           "member_model", "mode_damping", "vibration_growth"]
+           "member_model", "mode_damping", "nominal_member", "vibration_growth"]
 
 Array = NDArray[np.float64]
 
@@ -38,8 +38,8 @@ paths do not touch."""
 
 
 def member_model(model: Any, member: dict[str, float]) -> Any:
-    """``model`` with its plant section set to a member's ``EI_scale``, ``rho_scale``, ``zeta`` (already
-    checked by the plant set's spec)."""
+    """``model`` with its plant section set to a member's values (``EI_scale``, ``rho_scale``, ``zeta``,
+    ``payload``, ``payload_inertia``, already checked by the plant set's spec)."""
     return dataclasses.replace(model, plant=dataclasses.replace(model.plant, **member))
 
 
@@ -163,17 +163,29 @@ class PlantSetReport:
             m = self.members[k]
             lines.append(f"  mode {i + 1}: worst damping {m.mode_zeta[i]:.4g} (member #{m.index} {_params(m.params)}, "
                          f"{m.mode_hz[i]:.4g} Hz, band +-{100 * self.band:g} %)")
-        lines.append(f"    {'#':>3s} {'EI_scale':>8s} {'rho_sc':>7s} {'zeta':>8s} {'radius':>10s} {'vib. growth':>11s}  "
+        extra = [k for k in ("payload", "payload_inertia") if any(m.params.get(k, 0.0) for m in self.members)]
+        heads = {"payload": "payload", "payload_inertia": "J_pay"}
+        lines.append(f"    {'#':>3s} {'EI_scale':>8s} {'rho_sc':>7s} {'zeta':>8s} "
+                     + "".join(f"{heads[k]:>8s} " for k in extra) + f"{'radius':>10s} {'vib. growth':>11s}  "
                      + " ".join(f"{'zeta_' + str(i + 1):>8s}" for i in range(len(self.worst_damping))))
         for m in self.members:
             lines.append(f"    {m.index:3d} {m.params['EI_scale']:8.4g} {m.params['rho_scale']:7.4g} "
-                         f"{m.params['zeta']:8.3g} {m.spectral_radius:10.7f} {m.vibration_growth:11.4g}  "
+                         f"{m.params['zeta']:8.3g} " + "".join(f"{m.params.get(k, 0.0):8.4g} " for k in extra)
+                         + f"{m.spectral_radius:10.7f} {m.vibration_growth:11.4g}  "
                          + " ".join(f"{z:8.4f}" for z in m.mode_zeta))
         return "\n".join(lines)
 
 
 def _params(p: dict[str, float]) -> str:
-    return ", ".join(f"{k} {v:.4g}" for k, v in p.items())
+    """A member's parameters (a zero payload left out)."""
+    return ", ".join(f"{k} {v:.4g}" for k, v in p.items() if v or not k.startswith("payload"))
+
+
+def nominal_member(model: Any) -> dict[str, float]:
+    """The file's own plant as a member (every plant-set parameter at its ``plant`` value)."""
+    from vdcgraph.description.damping import PLANT_SET_PARAMETERS
+
+    return {k: float(getattr(model.plant, k)) for k in PLANT_SET_PARAMETERS}
 
 
 def certify_plant_set(model: Any, members: list[dict[str, float]] | None = None, *,
@@ -185,7 +197,7 @@ def certify_plant_set(model: Any, members: list[dict[str, float]] | None = None,
     ----------
     model : vdcgraph.graph.Model
     members : list of dict, optional
-        ``{EI_scale, rho_scale, zeta}`` each; default ``model.plant_set.members(model.plant)`` (the nominal
+        ``{EI_scale, rho_scale, zeta, payload, payload_inertia}`` each; default ``model.plant_set.members(model.plant)`` (the nominal
         plant alone when the file declares no set).
     controller : optional
         A prebuilt controller (default: built once from ``model``).
@@ -204,7 +216,7 @@ def certify_plant_set(model: Any, members: list[dict[str, float]] | None = None,
     ps = model.plant_set
     members = ps.members(model.plant) if members is None else members
     if not members:
-        members = [{k: float(getattr(model.plant, k)) for k in ("EI_scale", "rho_scale", "zeta")}]
+        members = [nominal_member(model)]
     modes = int(ps.modes if modes is None else modes)
     band = float(ps.band if band is None else band)
     C = controller if controller is not None else control.build(model)

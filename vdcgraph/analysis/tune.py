@@ -119,6 +119,7 @@ def optimize(model: Any, *, max_evals: int = 300, growth: float = -0.05, mode2_w
         flexible_hz,
         member_model,
         mode_damping,
+        nominal_member,
         vibration_growth,
     )
     from vdcgraph.control.damping import compose, damping_block
@@ -134,7 +135,7 @@ def optimize(model: Any, *, max_evals: int = 300, growth: float = -0.05, mode2_w
         grid = dataclasses.replace(ps, samples=dataclasses.replace(ps.samples, count=0))
         members = grid.members(model.plant) or ps.members(model.plant)
     if not members:
-        members = [{k: float(getattr(model.plant, k)) for k in ("EI_scale", "rho_scale", "zeta")}]
+        members = [nominal_member(model)]
     plants = [plant_mod.build_plant(member_model(model, m)) for m in members]
     dT = float(model.simulation.dt)
     entries, group, x0 = _variables(damping, _written(model))
@@ -316,13 +317,14 @@ def tuned_text(model: Any, damping: dict[str, Any]) -> str:
 def _table(res: TuneResult) -> list[str]:
     """Before/after table per member of the plant set (markdown)."""
     n = len(res.after.worst_damping)
-    head = "| # | EI_scale | rho_scale | zeta | " + " | ".join(
+    extra = [k for k in ("payload", "payload_inertia") if any(m.params.get(k, 0.0) for m in res.after.members)]
+    head = "| # | EI_scale | rho_scale | zeta | " + "".join(f"{k} | " for k in extra) + " | ".join(
         f"mode {i + 1} untuned | mode {i + 1} tuned" for i in range(n)) + " | radius tuned | vib. growth tuned [1/s] |"
     lines = [head, "|" + " --- |" * (head.count("|") - 1)]
     for u, a in zip(res.untuned.members, res.after.members):
         p = a.params
         lines.append(f"| {a.index} | {p['EI_scale']:.4g} | {p['rho_scale']:.4g} | {p['zeta']:.3g} | "
-                     + " | ".join(f"{u.mode_zeta[i]:.4f} | {a.mode_zeta[i]:.4f}" for i in range(n))
+                     + "".join(f"{p.get(k, 0.0):.4g} | " for k in extra) + " | ".join(f"{u.mode_zeta[i]:.4f} | {a.mode_zeta[i]:.4f}" for i in range(n))
                      + f" | {a.spectral_radius:.7f} | {a.vibration_growth:.4g} |")
     return lines
 

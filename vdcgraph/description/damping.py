@@ -267,12 +267,18 @@ def _locate(node: YNode | None, dotted: str) -> YNode | None:
 
 # --------------------------------------------------------------------------------------- plant set
 
-PLANT_SET_PARAMETERS = ("EI_scale", "rho_scale", "zeta")
-"""What a plant set varies: keys of the ``plant`` section (payload mass: not in the plant model yet)."""
+PLANT_SET_PARAMETERS = ("EI_scale", "rho_scale", "zeta", "payload", "payload_inertia")
+"""What a plant set varies: keys of the ``plant`` section (the payload: a mass [kg] and rotary inertia
+[kg m^2] at the end effector that only the plant has)."""
+_ZERO_ALLOWED = ("zeta", "payload", "payload_inertia")
 
 
 class _Range(Kind):
-    """``{uniform: [a, b]}`` or ``{log_uniform: [a, b]}`` (a > 0)."""
+    """``{uniform: [a, b]}`` or ``{log_uniform: [a, b]}``: a > 0 (a >= 0 for a uniform range of a parameter
+    that may be 0, ``zero``), a <= b."""
+
+    def __init__(self, zero: bool = False) -> None:
+        self.zero = zero
 
     def describe(self) -> str:
         return "a mapping {uniform: [a, b]} or {log_uniform: [a, b]}"
@@ -288,8 +294,9 @@ class _Range(Kind):
         if ab is INVALID:
             return INVALID
         a, b = ab
-        if not (b >= a and (kind == "uniform" or a > 0)):
-            return ctx.error(sub, join_path(path, kind), f"must be [a, b] with a <= b{' and a > 0' if kind != 'uniform' else ''}"
+        zero = self.zero and kind == "uniform"
+        if not (b >= a and (a >= 0 if zero else a > 0) and b <= 1e6):
+            return ctx.error(sub, join_path(path, kind), f"must be [a, b] with {'0 <=' if zero else '0 <'} a <= b <= 1e6"
                                                         f" (got [{fmt(a)}, {fmt(b)}])")
         return (kind, float(a), float(b))
 
@@ -297,8 +304,13 @@ class _Range(Kind):
 def _plant_values(what: str) -> Spec:
     from vdcgraph.description.schema import Field
 
-    kind = ListOf(Number(gt=0, le=1e6), min_items=1, max_items=100, single=False) if what == "grid" else _Range()
-    return Spec([Field(k, kind, default=None, nullable=True,
+    def kind(k: str) -> Kind:
+        if what != "grid":
+            return _Range(zero=k in _ZERO_ALLOWED)
+        number = Number(ge=0, le=1e6) if k in _ZERO_ALLOWED else Number(gt=0, le=1e6)
+        return ListOf(number, min_items=1, max_items=100, single=False)
+
+    return Spec([Field(k, kind(k), default=None, nullable=True,
                        doc=f"{what} of the plant's {k}") for k in PLANT_SET_PARAMETERS])
 
 

@@ -634,6 +634,12 @@ class PlantConfig:
         Plant EI = EI_scale * the controller's EI, > 0. Default 1.
     rho_scale : float
         Plant rho = rho_scale * the controller's rho, > 0. Default 1.
+    payload : float
+        A payload [kg] >= 0 held at the task's end effector, in the plant only: a point mass at the last
+        link's tip that the controller does not know of (the end effector is massless in its model). Small
+        motion only. Default 0.
+    payload_inertia : float
+        The payload's rotary inertia about the tip [kg m^2] >= 0 (plant only). Default 0.
     model : {"small_motion", "large_motion"}
         ``small_motion``: linear in the deflection and in the rigid motion about the straight robot (modal,
         exact zero-order hold). ``large_motion``: floating frame of reference, joints and frames turning
@@ -664,6 +670,9 @@ class PlantConfig:
     zeta: float = param("float", default=0.002, ge=0, le=10, doc="modal damping ratio")
     EI_scale: float = param("float", default=1.0, gt=0, ge=1e-6, le=1e6, doc="plant EI / model EI")
     rho_scale: float = param("float", default=1.0, gt=0, ge=1e-6, le=1e6, doc="plant rho / model rho")
+    payload: float = param("float", default=0.0, ge=0, le=1e6, unit="kg", doc="plant-only mass at the end effector")
+    payload_inertia: float = param("float", default=0.0, ge=0, le=1e6, unit="kg m^2",
+                                   doc="plant-only rotary inertia at the end effector")
     model: str = param("str", default="small_motion", choices=PLANT_MODELS, doc="plant formulation")
     # A link's mesh has 2 x elements modes; each substep is a nonlinear solve per period.
     link_modes: int | str = param(OneOf(Text(("all",)), Integer(ge=1, le=2 * MAX_ELEMENTS)), default=8,
@@ -673,6 +682,16 @@ class PlantConfig:
     integrator: str = param("str", default="modal_hold", choices=LARGE_MOTION_INTEGRATORS,
                             doc="large motion: modal_hold (exact linear hold) or midpoint (energy-conserving)")
     centrifugal_stiffening: bool = param("bool", default=True, doc="large motion: spin stiffens the links")
+
+
+def payload_errors(model: Any) -> list[tuple[str, str]]:
+    """``(dotted path, message)`` for a payload the plant cannot carry: the large-motion plant has no tip body
+    (``plant.payload`` and ``payload_inertia`` are for the small-motion plant, and its plant sets)."""
+    p = model.plant
+    if getattr(p, "model", "small_motion") == "small_motion":
+        return []
+    return [(f"plant.{k}", f"is for the small-motion plant (got plant.model {p.model!r} and {k} {fmt(getattr(p, k))})")
+            for k in ("payload", "payload_inertia") if getattr(p, k, 0.0)]
 
 
 @dataclass(frozen=True, kw_only=True)

@@ -110,9 +110,10 @@ def _compile(text: str, display: str, *, source_path: str, data: bytes | None, b
         for where, message in path_errors(model):
             ctx.error(desc.locate(where), where, message)
     from vdcgraph.description.damping import damping_channel_errors
+    from vdcgraph.description.sections import payload_errors
     from vdcgraph.graph.signals import input_names
 
-    for where, message in damping_channel_errors(model, input_names(model)):  # controller.damping's channels
-        ctx.error(desc.locate(where), where, message)
+    for where, message in damping_channel_errors(model, input_names(model)) + payload_errors(model):
+        ctx.error(desc.locate(where), where, message)  # controller.damping's channels, the plant's payload
     ctx.raise_if_errors()
     return model

@@ -56,6 +56,8 @@ class RowKit:
         self.elements = int(model.plant.elements if elements is None else elements)
         self._rho_scale = float(model.plant.rho_scale)
         self._EI_scale = float(model.plant.EI_scale)
+        self._payload = (float(getattr(model.plant, "payload", 0.0)), float(getattr(model.plant, "payload_inertia", 0.0)))
+        self._payload_at = getattr(getattr(model, "task", None), "end_effector", None)
         self.n_z = 0
         self.n_rigid = 0
         self.ports: dict[tuple[int, str], tuple[Row, Row]] = {}
@@ -92,6 +94,11 @@ class RowKit:
         (w_0, theta_0, ..., w_n, theta_n); the plant's ``rho_scale``, ``EI_scale`` are applied here."""
         self.beams.append((sub.index, length, self.elements, rho * self._rho_scale, EI * self._EI_scale,
                            orientation, rows))
+
+    def payload(self, sub: Any) -> tuple[float, float]:
+        """The plant's payload ``(plant.payload [kg], plant.payload_inertia [kg m^2])`` if ``sub`` is the task's
+        end effector, else ``(0, 0)``: inertia of the plant alone (the controller's model has none there)."""
+        return self._payload if sub.name == self._payload_at else (0.0, 0.0)
 
     def mass(self, rows: tuple[Row, Row], M: NDArray[np.float64]) -> None:
         """A 2x2 mass block acting on the (w, theta) rows."""

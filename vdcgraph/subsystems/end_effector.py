@@ -7,14 +7,16 @@ removes steady errors (a constant load at the tip, a model error).
 
 The law itself is :func:`required_tip_wrench` below; the solver's tip law element calls it
 (:mod:`vdcgraph.control.solver`), and the audit reads its accompanying function :func:`tip_nu`. Its
-behaviour (:class:`EndEffectorBehaviour`): no plant coordinates (a massless free tip); it must sit at the
-tip of a beam.
+behaviour (:class:`EndEffectorBehaviour`): no plant coordinates (a massless free tip, unless the plant
+section gives it a payload the controller does not know of); it must sit at the tip of a beam.
 """
 
 from __future__ import annotations
 
 from dataclasses import dataclass
 from typing import Any, ClassVar
+
+import numpy as np
 
 from vdcgraph.description.schema import param
 from vdcgraph.subsystems import Port, SubsystemType
@@ -93,7 +95,11 @@ class EndEffectorBehaviour(Behaviour):
         return ("x", "y", "angle")  # tip position and tangent angle
 
     def assemble(self, sub: Any, kit: Any) -> None:
-        return None  # a massless free tip: no coordinates of its own
+        # A massless free tip: no coordinates of its own. The plant's payload (plant.payload, payload_inertia:
+        # unknown to the controller) is a point mass with rotary inertia at the tip, on the tip's rows.
+        m, J = kit.payload(sub)
+        if m or J:
+            kit.mass(kit.base_rows(sub), np.array([[m, 0.0], [0.0, J]]))
 
     def vdc_node(self, sub: Any, kit: Any) -> Any:
         return kit.tip(params=sub.params, law=required_tip_wrench)
