@@ -1,7 +1,8 @@
 """Certification over a plant set and the damping metric (issue 17), on the bundled damped robots.
 
 The Done-when of issue 17, checked on the tuned files as they are (the tuning itself is not run here):
-worst-case mode-1 damping >= 0.05 over the 59 members (3 x 3 grid + 50 random), every member certified
+worst-case mode-1 damping >= 0.05 over the 59 members (3 x 3 grid + 50 random; System II: 77, its grid
+and samples also over a payload of 0 to 4 kg), every member certified
 stable with vibration growth <= -0.05 /s; the standard move's max tip error within 10 % of the untuned
 law's; after a base impulse the tip vibration falls 10x at least 10 times faster than untuned.
 """
@@ -74,7 +75,7 @@ def test_certified_on_every_member_with_worst_mode1_damping_above_005(name):
     model = load_robot(ROBOTS / f"{name}.yaml")
     rep = certify_plant_set(model)
     assert rep.verdict == "stable", rep.text()
-    assert len(rep.members) == 59
+    assert len(rep.members) == {"system1_damped": 59, "system2_damped": 77}[name]  # System II: payloads 0-4 kg
     assert max(m.vibration_growth for m in rep.members) <= -0.05, rep.text()
     assert rep.mode_minimum(0) >= 0.05, rep.text()
     untuned = certify_plant_set(_untuned(model), [m.params for m in rep.members[:9]])
