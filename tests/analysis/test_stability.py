@@ -52,7 +52,7 @@ def test_slow_integral_mode_is_not_taken_for_structural():
     """System II's tip integral (49) (k_fI = 0.108 N/m) is a genuine slow mode, 4.8e-7 from 1 per sample: its
     coupling to the plant is so small that the null-space count of structural directions can include it
     (system2_damped, whose band-pass filter states are badly scaled, has one count too many). It must stay
-    the least-stable eigenvalue, the damping paths (no gain at 0 Hz) barely move it, and without k_fI and
+    the least-stable eigenvalue, the damping paths (no gain at 0 Hz) must not move it, and without k_fI and
     k_mI it must be gone; only eigenvalues at 1 to round-off are structural."""
     robust = stability(vdcgraph.load_robot("system2_robust"))
     damped_model = vdcgraph.load_robot("system2_damped")
@@ -64,7 +64,7 @@ def test_slow_integral_mode_is_not_taken_for_structural():
         assert r.spectral_radius == slowest.magnitude
         assert len(r.structural) == 2
         assert all(abs(complex(e.real, e.imag) - 1.0) < 1e-9 for e in r.structural)
-    assert 1.0 - damped.spectral_radius == pytest.approx(1.0 - robust.spectral_radius, rel=0.03)  # moved 1 %
+    assert 1.0 - damped.spectral_radius == pytest.approx(1.0 - robust.spectral_radius, rel=1e-3)
     tip = damped_model.subsystem("tip").params
     without = dataclasses.replace(tip, k_fI=0.0, k_mI=0.0)
     subs = tuple(dataclasses.replace(s, params=without) if s.name == "tip" else s for s in damped_model.subsystems)

@@ -158,11 +158,13 @@ def _group(label: str) -> str:
     return label
 
 
-# A structural eigenvalue is 1 to round-off: within 2e-10 of 1 on every bundled robot (system1_damped: 1.7e-10,
-# the others 1e-15 to 5e-12). Genuine slow modes sit much farther: the slowest, System II's tip integral (49)
-# (k_fI = 0.108 N/m), is 4.8e-7 from 1 (-4.8e-4 /s); the next ones 4.5e-5 and more. 1e-8 (a decay of 1e-5 /s at
-# 1 kHz) separates the two by 50x either way. (It was 1e-6, which took System II's integral mode for structural
-# when the null-space count below was one too high: system2_damped reported 0.9995009 instead of 0.9999995.)
+# A structural eigenvalue is 1 to round-off: within 3e-11 of 1 on every bundled robot (with the damping paths'
+# filters balanced, vdcgraph.control.damping.discretize; their canonical form had put system1_damped's at
+# 1.7e-10 and, without its tip integrals, system2_damped's at 2e-8). Genuine slow modes sit much farther: the
+# slowest, System II's tip integral (49) (k_fI = 0.108 N/m), is 4.8e-7 from 1 (-4.8e-4 /s); the next ones
+# 4.5e-5 and more. 1e-8 (a decay of 1e-5 /s at 1 kHz) lies between. (It was 1e-6, which took System II's
+# integral mode for structural when the null-space count below was one too high: system2_damped reported
+# 0.9995009 instead of 0.9999995.)
 _STRUCTURAL_TOL = 1e-8
 
 _STRUCTURAL_NOTE = ("rigid offsets (a shift, a tilt) of the controller's stored required positions (tip "

@@ -24,6 +24,7 @@ what the fast path and the tuner use.
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass, field
 from typing import Any
 
@@ -46,6 +47,7 @@ def discretize(num: Array, den: Array, dT: float) -> tuple[Array, Array, Array, 
     ``D = 0``: its output answers the error one sample later, a lag of up to one more sample on top of the
     loop's (docs/damping.md).
     """
+    import scipy.linalg
     import scipy.signal
 
     den = np.trim_zeros(np.asarray(den, float), "f")
@@ -54,7 +56,14 @@ def discretize(num: Array, den: Array, dT: float) -> tuple[Array, Array, Array, 
         return np.zeros((0, 0)), np.zeros((0, 1)), np.zeros((1, 0)), np.array([[float(num[-1]) / den[0] if num.size else 0.0]])
     A, B, C, D = scipy.signal.tf2ss(num, den)
     Ad, Bd, Cd, Dd, _ = scipy.signal.cont2discrete((A, B, C, D), dT, method="zoh")
-    return np.asarray(Ad, float), np.asarray(Bd, float), np.asarray(Cd, float), np.asarray(Dd, float)
+    Ad, Bd, Cd = (np.asarray(X, float) for X in (Ad, Bd, Cd))
+    # The canonical form's states differ by powers of the filter's frequencies ((2 pi 200 Hz)^3 ~ 2e9 for a
+    # PPF): a diagonal similarity that balances Ad, then equal norms of B's rows and C's columns, keeps the
+    # closed loop's eigenproblem well conditioned (the same filter: d is unchanged to round-off).
+    _, (scale, _) = scipy.linalg.matrix_balance(Ad, permute=False, separate=True)
+    Ad, Bd, Cd = Ad * (1.0 / scale)[:, None] * scale[None, :], Bd / scale[:, None], Cd * scale[None, :]
+    k = math.sqrt(max(float(np.abs(Cd).max()), 1e-300) / max(float(np.abs(Bd).max()), 1e-300))
+    return Ad, Bd * k, Cd / k, np.asarray(Dd, float)
 
 
 @dataclass(frozen=True)
