@@ -248,10 +248,13 @@ def _check_audit_size(model: Any, T: float) -> None:
 
 
 def record(model: Any, duration: float | None = None, *, controller: Any = None, plant: Any = None,
-           progress: Any = None) -> tuple[Any, GraphFlows]:
+           progress: Any = None, engine: str = "auto") -> tuple[Any, GraphFlows]:
     """Simulate with the streaming audit observer (:class:`~.audit_graph.GraphRecorder`): ``(result, flows)``.
 
-    ``progress(k, n)`` is called after every audited block."""
+    ``progress(k, n)`` is called after every audited block. ``engine`` is ``simulate``'s: ``"auto"`` audits
+    the run of the default engine (the lifted one gives the recorder whole chunks of states,
+    :func:`vdcgraph.simulation.lifted.block_states`), ``"reference"`` the step-by-step loop's (the
+    recorder called at every step: the definition the fast path is tested against)."""
     from vdcgraph.analysis.audit_graph import GraphRecorder, is_graph_controller
     from vdcgraph.simulation import simulate
 
@@ -265,7 +268,7 @@ def record(model: Any, duration: float | None = None, *, controller: Any = None,
         rec = GraphRecorder(model, P, C, T, progress=progress)
     except NotImplementedError as exc:
         raise ConfigError(f"{model.source_path or model.name}: {exc}") from None
-    result = simulate(model, duration=T, plant=P, controller=C, observer=rec)
+    result = simulate(model, duration=T, plant=P, controller=C, observer=rec, engine=engine)
     if result.t.size < 5:
         raise ConfigError(f"the run is too short to audit ({result.t.size} samples; need 5)")
     return result, rec.finish(result)

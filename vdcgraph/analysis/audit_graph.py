@@ -206,10 +206,14 @@ class RowMap:
     def rows(self, Z: Array) -> tuple[Array, dict[str, Array], Array]:
         """``Z`` (n, inputs) -> (reps, tips, qr) of the n steps."""
         n, J = Z.shape[0], self.J
-        # one product per step (not one for the block): a step's rows do not depend on the block it is in,
-        # to the last bit (the march's second differences in time amplify round-off by 1 / dT^2)
-        out = np.array([self.M @ z for z in Z]) + self.c0 if self.M is not None else \
-            np.array([self._call(z) for z in Z])
+        # the march: one product per step (not one for the block), so that a step's rows do not depend on the
+        # block it is in, to the last bit (its second differences in time amplify round-off by 1 / dT^2)
+        if self.M is None:
+            out = np.array([self._call(z) for z in Z])
+        elif self.march:
+            out = np.array([self.M @ z for z in Z]) + self.c0
+        else:
+            out = Z @ self.M.T + self.c0
         reps = np.full((n, len(self.src.nodes), 4, J), np.nan)
         i = 0
         for k in self.with_rows:
@@ -253,27 +257,57 @@ class GraphRecorder:
         self._S = np.zeros((cap, self.src.n_state))
         self._SB = np.zeros((cap, self.src.n_state)) if self.march else None
         self._Y = np.zeros((cap, len(plant.sensor_names))) if self.march else None
-        self._b0 = 0  # the run's step of buffer row 0
-        self._len = 0
         self._ns = self.src.n_state  # the solver's state (a damped controller's filters follow it)
-        self._a = 1  # first sample of the next block's flows
-        self._s_prev: Array | None = None
         self._proj: dict[str, tuple[slice, Array]] = {}
         if self.march:
             mesh_of = {m.subsystem: m for m in plant.assembly.links}
             for ln in self.src.links:
                 self._proj[ln.name] = (self.src.blocks[f"{ln.name}.Y1"],
                                        _march_projector(ln, mesh_of[model.index(ln.name)]))
-        self.ctx: dict[str, Any] = {}
-        self.store = FlowStore()
+        self._restart()
         self._run: Any = None
         self.progress = progress
+
+    def _restart(self) -> None:
+        self._b0 = 0  # the run's step of buffer row 0
+        self._len = 0
+        self._a = 1  # first sample of the next block's flows
+        self._s_prev = None
+        self.ctx: dict[str, Any] = {}
+        self.store = FlowStore()
 
     def bind(self, run: Any) -> None:
         """Called by ``simulate`` before the loop with its :class:`~vdcgraph.simulation.runner.LiveRun`."""
         self._run = run
 
+    def take_block(self, k0: int, w: Array, y: Array, u: Array) -> None:
+        """The lifted engine's samples ``k0 .. k0 + n - 1`` at once (``simulate`` calls it per chunk):
+        ``w`` the joint states ``[x; s]`` at ``k0 .. k0 + n`` (the controller state after sample k is the one
+        before k + 1), ``y`` and ``u`` the measurements and commands (n rows). The same rows as ``n`` calls
+        of the observer, audited block by block as they fill."""
+        n_p = self.plant.n_state
+        n = u.shape[0]
+        done = 0
+        while done < n:
+            i = k0 + done - self._b0
+            j = min(n - done, self._X.shape[0] - i)
+            rows = slice(done, done + j)
+            self._X[i: i + j] = w[rows, :n_p]
+            self._U[i: i + j] = u[rows]
+            self._S[i: i + j] = w[done + 1: done + j + 1, n_p: n_p + self._ns]
+            if self.march:
+                self._SB[i: i + j] = w[rows, n_p: n_p + self._ns]
+                self._Y[i: i + j] = y[rows]
+            self._len = i + j
+            done += j
+            while self._len - self.m - self._a + self._b0 >= self.block + 8:
+                self._flush(self._a + self.block)
+        if self.march:
+            self._s_prev = w[n, n_p: n_p + self._ns].copy()
+
     def __call__(self, k: int, x: Array, s: Array, y: Array, u: Array) -> None:
+        if k == 0 and (self._len or not self.store.empty):  # a re-run from the start (after a divergence)
+            self._restart()
         i = k - self._b0
         self._X[i] = x
         self._U[i] = u
@@ -411,6 +445,14 @@ class _QuadConst:
         self.gc_hi = self.gc[:, self.hi]
 
 
+def _columns(mask: NDArray[np.bool_]) -> slice | NDArray[np.intp] | None:
+    """The columns a mask selects: a slice where they are one range (a view), else their indices; None if none."""
+    idx = np.flatnonzero(mask)
+    if idx.size == 0:
+        return None
+    return slice(int(idx[0]), int(idx[-1]) + 1) if idx[-1] - idx[0] + 1 == idx.size else idx
+
+
 class _Quad:
     """Interval integrals on samples ``0 .. n_s-1`` (intervals between consecutive samples).
 
@@ -426,35 +468,38 @@ class _Quad:
         q0, qd0, b0 = q[:-1], qd[:-1], bu[:-1]
         n1, nm = q0.shape
         self.Qs = Qs = np.empty((nI, n1, nm))  # int tau^k q over each interval, k = 0 .. 3
+        # moments of qd: int tau^k qd = h^k q1 - [k = 0] q0 - k int tau^(k-1) q
+        self.Ds = Ds = np.empty((nI, n1, nm))
+        q1 = q[1:]
+        np.subtract(q1, q0, out=Ds[0])
         # Fast modes (omega h > 1): the expm's small integral entries lose their relative precision there;
         # use the mode's equation instead, omega^2 int tau^k q = beta h^(k+1)/(k+1) - int tau^k (q'' + 2 zeta omega q').
-        fast = omega * h > 1.0
-        slow = ~fast
-        if slow.any():  # every mode's columns at once (the fast modes' are overwritten below)
-            ck = const.ck
-            np.multiply(q0, ck[:, None, :, 0], out=Qs)
-            Qs += qd0 * ck[:, None, :, 1]
-            Qs += b0 * ck[:, None, :, 2]
-        if fast.any():
+        # (The modes come sorted by frequency: the slow and the fast ones are column ranges, views not copies.)
+        slow, fast = _columns(omega * h <= 1.0), _columns(omega * h > 1.0)
+        if slow is not None:
+            ck = const.ck[:, slow]
+            Qv = Qs[:, :, slow]
+            np.multiply(q0[:, slow], ck[:, None, :, 0], out=Qv)
+            Qv += qd0[:, slow] * ck[:, None, :, 1]
+            Qv += b0[:, slow] * ck[:, None, :, 2]
+            for k in range(1, nI):
+                np.subtract(h**k * q1[:, slow], k * Qs[k - 1][:, slow], out=Ds[k][:, slow])
+        if fast is not None:
             w2 = omega[fast] ** 2
             zw = 2.0 * zeta[fast] * omega[fast]
-            qa, qb, va, vb, bf = q0[:, fast], q[1:, fast], qd0[:, fast], qd[1:, fast], b0[:, fast]
-            D_prev = Q_prev = None
+            qa, qb, va, vb, bf = q0[:, fast], q1[:, fast], qd0[:, fast], qd[1:, fast], b0[:, fast]
+            D_prev = None
             for k in range(nI):
-                D = h**k * qb - (qa if k == 0 else k * Q_prev)  # int tau^k q'
+                D = Ds[k][:, fast]  # int tau^k q'
+                if k:
+                    np.subtract(h**k * qb, k * Qs[k - 1][:, fast], out=D)
                 Dpp = h**k * vb - (va if k == 0 else k * D_prev)  # int tau^k q''
-                Q_prev = (bf * h ** (k + 1) / (k + 1) - Dpp - zw * D) / w2
-                Qs[k][:, fast] = Q_prev
+                np.divide(bf * (h ** (k + 1) / (k + 1)) - Dpp - zw * D, w2, out=Qs[k][:, fast])
                 D_prev = D
         self.Qm = list(Qs)
         self.Q0, self.Q1, self.Q2 = self.Qm[0], self.Qm[1], self.Qm[2]
-        self.dq = q[1:] - q0
-        self.q1 = q[1:]
-        # moments of qd: int tau^k qd = h^k q1 - [k = 0] q0 - k int tau^(k-1) q
-        self.Ds = Ds = np.empty((nI, n1, nm))
-        Ds[0] = self.dq
-        for k in range(1, nI):
-            np.subtract(h**k * self.q1, k * Qs[k - 1], out=Ds[k])
+        self.dq = Ds[0]
+        self.q1 = q1
         self.Dm = list(Ds)
         self.D0, self.D1, self.D2 = self.Dm[0], self.Dm[1], self.Dm[2]
         self.qm = q0 * mid[:, 0, 0] + qd0 * mid[:, 0, 1] + b0 * mid[:, 0, 2]

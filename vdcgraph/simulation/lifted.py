@@ -29,7 +29,8 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
-__all__ = ["JointMap", "JointSystem", "Lifted", "joint_map", "joint_system", "lift", "run", "run_structured"]
+__all__ = ["JointMap", "JointSystem", "Lifted", "block_states", "joint_map", "joint_system", "lift", "run",
+           "run_structured"]
 
 
 @dataclass(frozen=True)
@@ -196,8 +197,8 @@ def lift(sys: JointSystem, cols: NDArray[np.intp], L: int | None = None) -> Lift
 
 def run(lifted: Lifted, w0: NDArray[np.float64], V: NDArray[np.float64], n_steps: int, out: NDArray[np.float64],
         *, stop: Any = None, progress: Any = None, snapshot_every: int | None = None,
-        n_plant: int = 0, step_one: Any = None,
-        on_chunk: Any = None) -> tuple[int, list[tuple[int, NDArray[np.float64], NDArray[np.float64]]]]:
+        n_plant: int = 0, step_one: Any = None, on_chunk: Any = None,
+        chunk: int | None = None) -> tuple[int, list[tuple[int, NDArray[np.float64], NDArray[np.float64]]]]:
     """March (L2) over ``n_steps`` samples, writing ``z_k`` into ``out[k]``.
 
     Parameters
@@ -216,6 +217,8 @@ def run(lifted: Lifted, w0: NDArray[np.float64], V: NDArray[np.float64], n_steps
         ``on_chunk(k0, k1, W)`` after each chunk's rows ``out[k0:k1]`` are written, with ``W`` the joint
         states at the chunk's block starts (``W[j]`` is ``w`` at sample ``k0 + j L``): what a streaming
         observer rebuilds the samples it wants from. It may raise to end the run.
+    chunk : int, optional
+        Samples per chunk (rounded down to whole blocks); default: about a hundred chunks of at most 4096.
 
     Returns
     -------
@@ -226,7 +229,7 @@ def run(lifted: Lifted, w0: NDArray[np.float64], V: NDArray[np.float64], n_steps
     L, n_z = lifted.L, lifted.n_z
     n_blocks = -(-n_steps // L)
     report = max(1, n_steps // 100)
-    per_chunk = max(1, min(n_blocks, 4096 // L, report // L))  # ~100 chunks: progress and stop requests
+    per_chunk = max(1, min(n_blocks, 4096 // L, report // L) if chunk is None else min(n_blocks, chunk // L))  # ~100 chunks: progress and stop requests
     w = np.array(w0, dtype=float)
     snaps: list[tuple[int, NDArray[np.float64], NDArray[np.float64]]] = []
     A_L, Rt, Ot, Tt = lifted.A_L, lifted.Rt, lifted.Ot, lifted.Tt
@@ -387,3 +390,60 @@ def run_structured(J: JointMap, x: NDArray[np.float64], s: NDArray[np.float64], 
             progress(k, n)
     s[:] = z[:ns]
     return n, snaps
+
+
+def block_states(J: JointMap, W: NDArray[np.float64], Y: NDArray[np.float64], U: NDArray[np.float64],
+                 R: NDArray[np.float64], L: int) -> NDArray[np.float64]:
+    """The joint state ``w_k = [x_k; s_k]`` at every sample of a chunk of :func:`run`, from its block starts.
+
+    Inside a block the plant steps on the commands the run computed (``x+ = Ad x + Bd u``: its decoupled 2x2
+    modal steps) and the controller on the measurements and references (``s+ = Ms [s; y; r]``): the
+    reference loop's own recursions, restarted from the lifted engine's state at every block start, so that
+    round-off does not carry from one block to the next. One matrix product per sample index of a block,
+    for all the chunk's blocks at once.
+
+    Parameters
+    ----------
+    J : JointMap
+        Of the run's plant and controller.
+    W : ndarray, shape (nb, n)
+        The joint states at the chunk's block starts (``on_chunk``'s ``W``).
+    Y, U, R : ndarray, shapes (nb L, n_y), (nb L, n_u), (nb L, n_r)
+        The chunk's measurements (as the controller saw them), commands and reference rows (zero-padded
+        past the run's end).
+    L : int
+        Block length [samples].
+
+    Returns
+    -------
+    ndarray, shape (nb L + 1, n)
+        ``w`` at the chunk's samples and at the sample after its last (the next chunk's first).
+    """
+    nb, n = W.shape
+    nm, ns, ny = J.n_modes, J.n_state_ctrl, Y.shape[1]
+    Ms = J.Ms[:ns].toarray().T  # (ns + n_y + n_r, ns): s+ = [s, y, r] Ms (rows of all blocks at once)
+    # sample index i of every block: contiguous (nb, .) rows
+    X = np.empty((L + 1, nb, 2 * nm))
+    Z = np.empty((L + 1, nb, Ms.shape[0]))  # [s_i, y_i, r_i] of every block
+    X[0] = W[:, : 2 * nm]
+    Z[0, :, :ns] = W[:, 2 * nm:]
+    Z[:L, :, ns: ns + ny] = Y.reshape(nb, L, ny).transpose(1, 0, 2)
+    Z[:L, :, ns + ny:] = R.reshape(nb, L, -1).transpose(1, 0, 2)
+    BU = (U @ J.bd.T).reshape(nb, L, 2 * nm).transpose(1, 0, 2)
+    d_q, d_v = J.diag[0], J.diag[1]
+    a_q, a_v = J.anti[0], J.anti[1]
+    for i in range(L):
+        x, xn = X[i], X[i + 1]
+        np.multiply(x[:, :nm], d_q, out=xn[:, :nm])
+        xn[:, :nm] += a_q * x[:, nm:]
+        np.multiply(x[:, nm:], d_v, out=xn[:, nm:])
+        xn[:, nm:] += a_v * x[:, :nm]
+        xn += BU[i]
+        Z[i + 1, :, :ns] = Z[i] @ Ms
+    flat = np.empty((nb * L + 1, n))
+    fv = flat[:-1].reshape(nb, L, n)
+    fv[:, :, : 2 * nm] = X[:L].transpose(1, 0, 2)
+    fv[:, :, 2 * nm:] = Z[:L, :, :ns].transpose(1, 0, 2)
+    flat[-1, : 2 * nm] = X[L, -1]
+    flat[-1, 2 * nm:] = Z[L, -1, :ns]
+    return flat

@@ -84,8 +84,9 @@ def simulate(
         default: as fast as possible.
     engine : {"auto", "reference", "lifted", "structured"}
         ``"auto"`` (default): lifted up to 400 closed-loop states, structured beyond, where they apply (a
-        linear plant and controller, no quantization, no observer other than ``rerun``'s live logger, no
-        ``realtime``), else the reference loop. ``"reference"``: the loop one sample at a time, the
+        linear plant and controller, no quantization, no observer other than ``rerun``'s live logger or one
+        that takes whole blocks of states (a ``take_block`` method: the streaming audit, on the lifted
+        engine), no ``realtime``), else the reference loop. ``"reference"``: the loop one sample at a time, the
         definition (what the stored references of tests/test_one_path_reference.py were made with).
         ``"lifted"``: the linear closed loop as one LTI map stepped in blocks
         (:mod:`vdcgraph.simulation.lifted`); ``"structured"``: the plant's response batched over blocks of
@@ -189,16 +190,21 @@ def _simulate(model: Any, duration: float | None, *, progress: Callable[[int, in
     # names the samples it wants (LiveLogger.wants_steps) and gets them rebuilt from the block starts, as
     # arrays (LiveLogger.take).
     chunked = live if (observer is live and live is not None and hasattr(live, "take")) else None
-    if engine != "reference" and (observer is None or chunked is not None) \
+    # An observer that takes whole blocks of states (the streaming audit: ``take_block``) follows the lifted
+    # engine too: every chunk's states are rebuilt from its block starts (lifted.block_states).
+    blocks = observer if (observer is not None and live is None and not realtime
+                          and callable(getattr(observer, "take_block", None))) else None
+    if engine != "reference" and (observer is None or chunked is not None or blocks is not None) \
             and not (noisy and sensors.quantization > 0.0):
         args = (P, C, x, s, ref, noise if noisy else None, load_G, load_values)
         if engine == "structured" or (engine == "auto" and P.n_state + C.n_state > _LIFT_MAX_STATES):
-            if chunked is None:
+            if chunked is None and blocks is None:
                 fast = _structured_loop(*args, meas_log, ctrl_log, limit, progress, snapshot_every)
                 fast_kind = "structured"
         else:
             fast = _lifted_loop(*args, len(names), meas_log, ctrl_log, limit, progress, snapshot_every,
-                                short_to_reference=engine == "auto" and chunked is None, chunked=chunked)
+                                short_to_reference=engine == "auto" and chunked is None, chunked=chunked,
+                                blocks=blocks)
     if engine in ("lifted", "structured") and fast is None:
         raise ValueError(f"engine {engine!r} needs a linear plant and controller, no quantization, no observer "
                          "and no divergence")
@@ -253,14 +259,19 @@ def _lifted_loop(P: Any, C: Any, x: np.ndarray, s: np.ndarray, ref: np.ndarray, 
                  load_G: np.ndarray | None, load_values: np.ndarray, n_log: int, meas_log: np.ndarray,
                  ctrl_log: np.ndarray, limit: float, progress: Any,
                  snapshot_every: int | None, short_to_reference: bool = False,
-                 chunked: Any = None) -> tuple[int, list[Any]] | None:
+                 chunked: Any = None, blocks: Any = None) -> tuple[int, list[Any]] | None:
     """The linear closed loop in blocks (:mod:`vdcgraph.simulation.lifted`): ``(k_end, snapshots)``, or None
     where it does not apply or the run trips the divergence guard (the reference loop then runs it).
 
     ``chunked``: an observer given, after each chunk's logs are written, the samples
     ``k = chunked.wants_steps(k0, k1)`` names at once, ``chunked.take(k, X, S, Y, U)`` (row i: what the
     reference loop would pass as ``observer(k[i], x, s, y, u)``; the live logger). A chunk that trips the divergence guard ends the fast run there; the reference loop then runs
-    the whole run again, and the observer ignores the samples it has already seen."""
+    the whole run again, and the observer ignores the samples it has already seen.
+
+    ``blocks``: an observer given every sample of each chunk at once, ``blocks.take_block(k0, w, y, u)``
+    (``w``: the joint states ``[x; s]`` at samples ``k0 .. k1``, one more than the chunk's, rebuilt by
+    :func:`~vdcgraph.simulation.lifted.block_states`; ``y``, ``u``: the chunk's measurements and commands).
+    After a divergence the reference loop calls it step by step from step 0 (it starts over then)."""
     from vdcgraph.simulation import lifted
 
     sys = lifted.joint_system(P, C, load_G, n_log)
@@ -324,11 +335,30 @@ def _lifted_loop(P: Any, C: Any, x: np.ndarray, s: np.ndarray, ref: np.ndarray, 
             z = out[k]
             chunked.take(k, Wk[:, :n_p], S1, z[:, :n_y], z[:, n_y : n_y + n_u])
 
+    chunk = None
+    if blocks is not None:
+        jm = lifted.joint_map(P, C)
+        Rp = np.zeros((n_pad, ref.size // max(n, 1)))
+        Rp[:n] = ref.reshape(n, -1)
+        chunk = max(lf.L, 4096 // lf.L * lf.L)
+
+        def on_chunk(k0: int, k1: int, W: np.ndarray) -> None:
+            if not finite(k0, k1):
+                raise _Diverged
+            meas_log[k0:k1] = out[k0:k1, :n_y]
+            ctrl_log[k0:k1] = out[k0:k1, n_y + n_u :]
+            m = W.shape[0] * lf.L
+            Yp, Up = np.zeros((m, n_y)), np.zeros((m, n_u))
+            Yp[: k1 - k0] = out[k0:k1, :n_y]
+            Up[: k1 - k0] = out[k0:k1, n_y : n_y + n_u]
+            w = lifted.block_states(jm, W, Yp, Up, Rp[k0 : k0 + m], lf.L)[: k1 - k0 + 1]
+            blocks.take_block(k0, w, Yp[: k1 - k0], Up[: k1 - k0])
+
     try:
         with interrupts.polling(), blas_threads(sys.n):
             k_end, snaps = lifted.run(lf, np.concatenate([x, s]), Vu, n, out, stop=interrupts.requested,
                                       progress=progress, snapshot_every=snapshot_every, n_plant=sys.n_plant,
-                                      step_one=step_one, on_chunk=on_chunk)
+                                      step_one=step_one, on_chunk=on_chunk, chunk=chunk)
     except _Diverged:
         return None
     if not finite(0, k_end):
