@@ -142,9 +142,8 @@ def test_run_dir_is_rederived_and_checked(tmp_path):
     r = audit_run_dir(run)
     direct = audit(model, 2.0)
     assert r.meta["run_dir"] == str(run)
-    # saved by the default (lifted) engine, reproduced by it; the audit's step-by-step run of the same robot
-    # differs from it by amplified round-off only
-    assert r.meta["saved_engine"] == "lifted" and 0.0 <= r.meta["engine_gap"] < 1e-6
+    # saved by the default (lifted) engine and audited on it: the audited run is the saved one
+    assert r.meta["saved_engine"] == "lifted" and r.meta["engine"] == "lifted" and r.meta["engine_gap"] == 0.0
     assert [(c.id, c.verdict, c.value) for c in r.checks] == [(c.id, c.verdict, c.value) for c in direct.checks]
     assert _cli([str(run), "--out", str(tmp_path / "o"), "--quiet"]) == r.exit_code
     assert (tmp_path / "o" / "report.html").is_file()
@@ -313,3 +312,81 @@ def test_system2_damped_audits_as_system2_robust():
     assert damped[tip].verdict == robust[tip].verdict
     assert damped[tip].value == pytest.approx(robust[tip].value, rel=0.05)
     assert damped["damping.base.T"].kind == "path"
+
+
+ROBUST = ["system1_robust", "system2_robust", "system1_damped", "system2_damped", "welded_pair", "rotary_arm",
+          "spacecraft", "two_link_arm"]
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("name", ROBUST)
+def test_robust_robots_warn_only_with_causes_shown_by_changing_them(name):
+    """Every recommended robust robot (chain10: test_audit_graph's corner test) audits to pass or warn, and each
+    warn's cause shows its own signature when what it names is changed (2 s runs, then at dT / 2 and at a 4 x
+    jet_cutoff): a sampled damper not passive keeps its law's share of its gross flow at dT / 2 (the low-passes'
+    phase, not the sampling) with the command its law's (a joint's: the flow across it is its law's term); the held-command staircase's energy falls about as
+    dT^2 while the law's own view dissipates; the jet filter's mismatch shrinks with a higher cutoff; a
+    released tip slope's mismatch does not (it is by design); the global rise is the ports' injections."""
+    from vdcgraph.analysis.audit import CAUSES
+
+    T_run = 2.0
+    m = vdcgraph.load_robot(name)
+    base = audit(m, T_run, mesh_study=False)
+    fine = audit(m.with_overrides(simulation={"dt": m.simulation.dt / 2}), T_run, mesh_study=False)
+    jet = None
+    assert base.verdict in ("pass", "warn")
+    for c in base.checks:
+        if c.verdict == "pass":
+            continue
+        assert c.cause in CAUSES and c.cause != "unexplained", (c.id, c.reason)
+        d, d2 = c.details, fine.check(c.id).details
+        if c.cause == "sampled damper not passive" and c.kind == "outer":
+            assert d["law_identity_error"] < 1e-6 and d["law_ratio"] > 0.0, c.id
+            assert d2["law_ratio"] == pytest.approx(d["law_ratio"], rel=0.15), c.id
+        elif c.cause == "sampled damper not passive" and c.kind == "joint":
+            joint = next(x for x in base.checks if x.kind == "cut" and f"->{c.item}->" in x.id)
+            assert joint.verdict == "pass"  # the flow across the joint is its law's term
+            # not the sampling: the share does not shrink at dT / 2 (without the low-passes the arm diverges)
+            assert fine.check(c.id).value > 0.85 * c.value > 0.0, c.id
+        elif c.cause == "sampled damper not passive":
+            assert c.id == "global.nu"
+        elif c.cause == "held-command staircase":
+            assert d["law_ratio"] < 0.0 and abs(d2["zoh_J"]) < 0.35 * abs(d["zoh_J"]), c.id
+        elif c.cause in ("jet filter", "released tip values") and c.kind == "cut":
+            if jet is None:
+                jet = audit(m.with_overrides(controller={"jet_cutoff": 4.0 * m.controller.jet_cutoff}), T_run,
+                            mesh_study=False)
+            if c.cause == "jet filter":
+                assert jet.check(c.id).value < 0.5 * c.value, c.id
+            else:  # the released slope rate: the same whatever the filter
+                assert d["velocity_rel"][1] > TOLERANCES["cut_velocity"]["pass"]
+                assert jet.check(c.id).details["velocity_rel"][1] == pytest.approx(d["velocity_rel"][1], rel=0.05)
+        elif c.cause == "released tip values":
+            assert "free tip" in c.reason
+        else:
+            raise AssertionError(f"{name}: {c.id} warns with {c.cause}, a cause this test does not show")
+        if c.id == "global.nu":
+            assert d["unexplained_rise_rel"] < TOLERANCES["global"]["pass"]
+            ports = [x for x in base.checks if x.kind in ("outer", "joint")]
+            worst = max(ports, key=lambda x: x.details.get("max_transient_injection_rel", 0.0)
+                        * x.details.get("gross_J", 0.0))
+            assert c.cause == worst.details["mechanism"]
+
+
+@pytest.mark.slow
+def test_paper_march_cut_mismatch_is_first_order_in_the_mesh():
+    """paper_system1 fails on its budget (truncated plant: the residual is the measured truncation term, and an
+    all-mode plant closes it: test_converged_marching_budget_within_two_percent) and warns at its cuts with
+    spatial discretization: its march at 2N diverges (N = 200, t = 0.92 s), so the mesh study runs it at N / 2,
+    where the cuts' required-wrench mismatch doubles (O(dx)) while the budget keeps its cause."""
+    r = audit(vdcgraph.load_robot("paper_system1"), T)
+    assert r.verdict == "fail"
+    b = r.check("budget.link")
+    assert b.verdict == "fail" and b.cause == "truncated plant"
+    assert b.details["explained_truncation"] == pytest.approx(b.value, rel=0.1)
+    for cid in ("cut.base.T->link.B", "cut.link.T->tip.B"):
+        c = r.check(cid)
+        study = c.details["mesh_study"]
+        assert c.verdict == "warn" and c.cause == "spatial discretization", c.reason
+        assert "N = 50" in study["refined"] and "diverged" in study["refined"]
+        assert 0.4 < study["wrench_ratio"] < 0.6  # finer / coarser: O(dx)

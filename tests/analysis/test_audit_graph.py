@@ -368,3 +368,40 @@ def test_chain10_base_cut_residual_is_the_trajectory_corners(monkeypatch):
     smooth = {c.id: c for c in checks}["cut.base.T->link1.B"]
     assert smooth.verdict == "pass" and smooth.details["wrench_rel_f"] < 1e-3 < cut.details["wrench_rel_f"]
     assert all(c.cause != "trajectory corners" for c in checks)
+
+
+# one of each kind in the quick subset (a free single link, a rigid body with two appendages, a march), the rest slow
+SMALL_MOTION = ["system1_robust", "spacecraft", "paper_system1"] + [
+    pytest.param(n, marks=pytest.mark.slow) for n in ("system2_robust", "system1_damped", "system2_damped",
+                                                        "two_link_arm", "welded_pair", "rotary_arm", "paper_system2")]
+
+
+@pytest.mark.parametrize("name", SMALL_MOTION)
+def test_audit_on_the_lifted_engine_is_the_step_by_step_audit(name):
+    """The audit follows the default engine: the lifted engine hands the recorder whole chunks of states
+    (lifted.block_states), the reference loop calls it at every step. Both audits of the same robot give the
+    same flows (every interval energy's running sum, every nu) to 1e-9 of the run's power scale and the same
+    verdicts and causes. The paper systems' march differentiates its state twice in time, which amplifies
+    round-off: the two engines' commands differ by about 1e-6 of their peaks after 1.2 s, and there the bound is
+    10 x that gap, what the runs themselves allow.
+    (chain10's closed loop is too large to lift: its audit runs the reference loop.)"""
+    from vdcgraph.analysis.audit import evaluate_graph
+
+    model = vdcgraph.load_robot(name)
+    ref, f_ref = record(model, 1.2, engine="reference")
+    lif, f_lif = record(model, 1.2, engine="lifted")
+    assert ref.summary["engine"] == "reference" and lif.summary["engine"] == "lifted"
+    P = ref.plant
+    gap = max(float(np.abs(ref.series[k] - lif.series[k]).max()) / max(float(np.abs(ref.series[k]).max()), 1e-300)
+              for k in P.sensor_names + P.input_names)  # what the plant measures and takes
+    tol = max(1e-9, 10.0 * gap)
+    assert gap < (1e-5 if name.startswith("paper") else 1e-8)  # the engines agree: not a loose test
+    scale = sum(float(np.abs(w).sum()) for k, w in f_ref.W.items() if k.count(".") == 1)
+    assert scale > 0.0 and f_ref.W.keys() == f_lif.W.keys()
+    for k, w in f_ref.W.items():
+        assert np.abs(np.cumsum(w - f_lif.W[k])).max() <= tol * scale, k
+    for k, nu in f_ref.nu.items():
+        assert np.abs(nu - f_lif.nu[k]).max() <= tol * max(float(np.abs(nu).max()), 1e-9 * scale), k
+    c_ref, _, _ = evaluate_graph(f_ref)
+    c_lif, _, _ = evaluate_graph(f_lif)
+    assert [(c.id, c.verdict, c.cause) for c in c_ref] == [(c.id, c.verdict, c.cause) for c in c_lif]

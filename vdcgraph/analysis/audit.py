@@ -86,8 +86,10 @@ CAUSES: dict[str, str] = {
     "held-command staircase": "the command is held over dT while the required wrench moves (a smaller dT)",
     "time discretization": "the law sums its errors at the samples, the check integrates their interpolation "
                            "(a smaller dT)",
-    "released tip values": "a free tip's F_rT = 0 is released by design: its required field's tip wrench is not "
-                           "zero on the plant's mesh (no remedy needed)",
+    "released tip values": "a tip value the controller releases by design: a free tip's F_rT = 0 (its required "
+                           "field's tip wrench is not zero on the plant's mesh), or the tip slope a pivot or clamped "
+                           "base releases so that the base's constrained values are zero (the end effector's slope "
+                           "rate is not the field's); no remedy needed",
     "trajectory corners": "where a rest-to-rest move starts and ends the desired motion is C^3, fewer derivatives "
                           "than a series field of order K >= 2 takes (2K, 2K + 1 for its rate): the field jumps there "
                           "in one sample, which the controller never differentiates but the check's interpolation "
@@ -274,9 +276,10 @@ def record(model: Any, duration: float | None = None, *, controller: Any = None,
     return result, rec.finish(result)
 
 
-def _refined(model: Any) -> tuple[Any, str] | None:
+def _refined(model: Any, coarser: bool = False) -> tuple[Any, str] | None:
     """The same robot one step finer in the controller's spatial discretization (the mesh study): a march
-    at twice every link's sections, a series at one order more; with what changed, or None."""
+    at twice every link's sections, a series at one order more; with what changed, or None. ``coarser``:
+    one step coarser instead (half the sections, one order less), for a robot whose finer run diverges."""
     import dataclasses
     import re
 
@@ -284,16 +287,24 @@ def _refined(model: Any) -> tuple[Any, str] | None:
 
     if model.controller.propagation == "series":
         K = int(model.controller.series_order)
-        return model.with_overrides(controller={"series_order": K + 1}), f"K = {K + 1} (was {K})"
+        K2 = K - 1 if coarser else K + 1
+        if K2 < 1:
+            return None
+        return model.with_overrides(controller={"series_order": K2}), f"K = {K2} (was {K})"
     text = model.source_text
     pat = re.compile(r"(^\s*sections:\s*)(\d+)", re.MULTILINE)
     if not pat.findall(text):
         return None
-    fine = load_robot_text(pat.sub(lambda m: f"{m.group(1)}{2 * int(m.group(2))}", text),
+
+    def step(n: int) -> int:
+        return max(n // 2, 1) if coarser else 2 * n
+
+    fine = load_robot_text(pat.sub(lambda m: f"{m.group(1)}{step(int(m.group(2)))}", text),
                            model.source_path or "<mesh study>")
     sections = {k: getattr(model, k) for k in ("task", "controller", "plant", "sensors", "simulation")}
     N = [int(s_.params.sections) for s_ in model.of_type("flexible_link")]
-    return dataclasses.replace(fine, **sections), f"N = {', '.join(str(2 * n) for n in N)} (was {', '.join(map(str, N))})"
+    return dataclasses.replace(fine, **sections), (f"N = {', '.join(str(step(n)) for n in N)} "
+                                                   f"(was {', '.join(map(str, N))})")
 
 
 def audit(model: Model, duration: float | None = None, *, controller: Any = None, plant: Any = None,
@@ -341,6 +352,7 @@ def audit(model: Model, duration: float | None = None, *, controller: Any = None
         "robot_name": model.name, "source": model.source_path, "robot_sha256": model.source_hash,
         "duration": float(result.t[-1]) if result.t.size else 0.0, "dt": flows.dt,
         "diverged": result.diverged, "diverged_at": result.summary.get("diverged_at"),
+        "engine": result.summary.get("engine", "reference"),  # the simulation engine the audited run came from
         "propagation": model.controller.propagation, "plant_zeta": float(model.plant.zeta),
         "plant_modes": f"{flows.info['n_modes_plant']} of {flows.info['n_modes_mesh']}",
         "numbers": numbers,
@@ -362,6 +374,9 @@ def audit(model: Model, duration: float | None = None, *, controller: Any = None
 
 
 def _mesh_study(model: Any, duration: float | None, checks: list[Check], meta: dict[str, Any]) -> None:
+    """Re-run one step finer (2N, K + 1) and compare; where the finer run diverges (a march's 2N can: the
+    paper systems at N = 200), one step coarser (N / 2, K - 1) instead: a mismatch that is the mesh's then
+    grows by as much as it would shrink the other way (the ratios are always finer / coarser)."""
     refined = _refined(model)
     if refined is None:
         return
@@ -370,12 +385,23 @@ def _mesh_study(model: Any, duration: float | None, checks: list[Check], meta: d
         res2, flows2 = record(fine, duration)
     except (ConfigError, NotImplementedError, ValueError):
         return
+    coarse_of = None
     if res2.diverged:
-        meta["mesh_study"] = {"refined": what, "note": f"the refined run diverged at t = "
-                                                      f"{res2.summary.get('diverged_at'):.4g} s: no study"}
-        return
-    checks2, _, _ = evaluate_graph(flows2)
-    by_id = {c.id: c for c in checks2}
+        note = f"the refined run ({what}) diverged at t = {res2.summary.get('diverged_at'):.4g} s"
+        coarse = _refined(model, coarser=True)
+        res3 = None
+        if coarse is not None:
+            try:
+                res3, flows3 = record(coarse[0], duration)
+            except (ConfigError, NotImplementedError, ValueError):
+                res3 = None
+        if res3 is None or res3.diverged:
+            meta["mesh_study"] = {"refined": what, "note": note + ": no study"}
+            return
+        what = f"{coarse[1]}, coarser: {note}"
+        coarse_of = {c.id: c for c in evaluate_graph(flows3)[0]}
+        flows2 = None
+    by_id = coarse_of if coarse_of is not None else {c.id: c for c in evaluate_graph(flows2)[0]}
     study = {}
     for c in checks:
         c2 = by_id.get(c.id)
@@ -386,21 +412,29 @@ def _mesh_study(model: Any, duration: float | None, checks: list[Check], meta: d
         a2 = c2.details.get("abs_J", 0.0)
         w1 = max(c.details.get("wrench_rel_f", 0.0), c.details.get("wrench_rel_m", 0.0))
         w2 = max(c2.details.get("wrench_rel_f", 0.0), c2.details.get("wrench_rel_m", 0.0))
-        ratio = a2 / a1
+        # finer / coarser: this run against the refined one, or the coarser run against this one
+        (af, ac), (wf, wc) = ((a2, a1), (w2, w1)) if coarse_of is None else ((a1, max(a2, 1e-300)), (w1, w2))
+        ratio = af / ac
         entry = {"refined": what, "abs_J": a1, "abs_J2": a2, "ratio": ratio, "value": c.value, "value2": c2.value}
         if c.kind == "cut":
-            entry |= {"wrench_rel": w1, "wrench_rel2": w2, "wrench_ratio": w2 / max(w1, 1e-300)}
+            entry |= {"wrench_rel": w1, "wrench_rel2": w2, "wrench_ratio": wf / max(wc, 1e-300)}
             ratio = max(ratio, entry["wrench_ratio"]) if w1 > TOLERANCES["cut_wrench"]["pass"] else ratio
         study[c.id] = entry
         c.details["mesh_study"] = entry
+        there = f"at {what} the mismatch is " + (f"{ratio:.2f} x this one" if coarse_of is None else
+                                                 f"{1.0 / max(ratio, 1e-300):.2f} x this one")
+        if c.cause == "truncated plant":  # measured as such: the field's shape on modes the plant lacks
+            c.reason += (f" With the mesh: {there}; the truncation it measures stays (the plant lacks the modes "
+                         "the field bends in, whatever N).")
+            continue
         if ratio < 0.75 and c.verdict == "fail" and (c.kind == "budget" or w1 <= TOLERANCES["cut_wrench"]["warn"]):
             c.verdict = "warn"  # consistent in the limit: a resolution residual, not a broken law
         if ratio < 0.75 and c.cause != "trajectory corners":  # a corner's jump is not the mesh's
             _named(c, "spatial discretization")
-            c.reason += (f" Mesh-dependent: at {what} the mismatch is {ratio:.2f} x this one "
-                         f"(energy {a2:.3g} J vs {a1:.3g} J); refine the controller's discretization to shrink it.")
+            c.reason += (f" Mesh-dependent: {there} (energy {a2:.3g} J vs {a1:.3g} J); refine the controller's "
+                         "discretization to shrink it.")
         else:
-            c.reason += f" Not mesh-dependent: at {what} the mismatch is {ratio:.2f} x this one."
+            c.reason += f" Not mesh-dependent: {there}."
     meta["mesh_study"] = study
 
 
@@ -716,11 +750,22 @@ def evaluate_graph(f: Any) -> tuple[list[Check], dict[str, np.ndarray], dict[str
         pw = float(np.abs(dW).max() / scale)
         vmag = np.maximum(vmax, 1e-300)  # the robot's velocity scale (the largest required velocity at a cut)
         verr = [float(X["max_dVr"][i] / vmag[i]) for i in range(2)]
+        # The tip slope a pivot or clamped base releases: the end effector's required slope rate is not the
+        # field's by design (the controller solves that value so that y(0) = 0 holds): not judged, reported.
+        released = cut["down_type"] == "end_effector" and bool(f.info.get("tip_slope_released"))
+        judged = verr[:1] if released else verr
         v = _worst([_verdict(wr, TOLERANCES["cut_wrench"]), _verdict(pw, TOLERANCES["cut_power"]),
-                    _verdict(max(verr), TOLERANCES["cut_velocity"])])
+                    _verdict(max(judged), TOLERANCES["cut_velocity"])])
         comp = ("f", "m")[int(np.argmax(errs))]
         reason = (f"required wrench seen by the two sides differs by {100 * wr:.3g} % (worst: {comp}); required "
-                  f"velocity by {100 * max(verr):.3g} %; their virtual power flows by {100 * pw:.3g} % of the power scale.")
+                  f"velocity by {100 * max(judged):.3g} %; their virtual power flows by {100 * pw:.3g} % of the power scale.")
+        rel_cause = None
+        if released and _verdict(verr[1], TOLERANCES["cut_velocity"]) != "pass":
+            reason += (f" The required slope rates differ by {100 * verr[1]:.3g} %: the tip's required slope is released "
+                       "(the controller solves it so that the base's constrained values are zero), the end effector's "
+                       "(47) slope rate is not the field's by design; not judged.")
+            if v == "pass":
+                v, rel_cause = "warn", "released tip values"
         if cut["down_type"] == "revolute_joint":
             reason += (" The joint's side uses the law's qd_r, the link's field the rate of its q_r jets (filtered): "
                        f"they differ by {100 * verr[1]:.3g} % of the required slope rate.")
@@ -729,7 +774,8 @@ def evaluate_graph(f: Any) -> tuple[list[Check], dict[str, np.ndarray], dict[str
             ccause = "unexplained"
             reason += (f" The {up} side's required {comp} is not the {dn} side's: a wrong required wrench in the "
                        "controller (sign or gain) at this port.")
-        elif v != "pass" and cut["down_type"] == "end_effector" and f.info.get("propagation") == "series":
+        elif v != "pass" and rel_cause is None and cut["down_type"] == "end_effector" \
+                and f.info.get("propagation") == "series":
             # A known cause, not a broken law: the series field takes its tip values through the jet filter
             # (f_c), the end effector's (47)-(50) are the unfiltered ones. tests/analysis/test_audit_graph.py
             # shows the mismatch shrink as jet_cutoff rises.
@@ -738,6 +784,7 @@ def evaluate_graph(f: Any) -> tuple[list[Check], dict[str, np.ndarray], dict[str
             reason += (" Cause: the jet filter: the series field takes the tip's required velocity and wrench "
                        f"through the jet filter (cutoff {f.info.get('jet_cutoff', 0.0):g} Hz), the end "
                        "effector's (47)-(50) are unfiltered; a higher jet_cutoff shrinks it.")
+        ccause = rel_cause or ccause
         checks.append(Check(f"cut.{cut['id']}", "cut", cut["id"], v, max(wr, pw, max(verr)), {**TOLERANCES["cut_wrench"]},
                             reason, {"wrench_rel_f": errs[0], "wrench_rel_m": errs[1], "velocity_rel": verr,
                                      "power_rel": pw, "abs_J": float(np.abs(dW).max()),
@@ -928,11 +975,12 @@ def audit_run_dir(run_dir: str | Path, *, mesh_study: bool = True) -> AuditRepor
     if engine not in ("reference", "lifted", "structured"):
         raise ConfigError(f"{files['summary.json']}: engine must be reference, lifted or structured "
                           f"(got {_short(engine)})")
-    result, flows = record(model, float(duration))  # the audit follows the step-by-step loop
-    if engine == "reference":
+    # the audit follows the saved run's engine where it can (the lifted one hands it whole chunks of states)
+    result, flows = record(model, float(duration), engine="reference" if engine == "reference" else "auto")
+    if result.summary.get("engine") == engine:
         _compare_csv(files["timeseries.csv"], header, data, result)
         engine_gap = 0.0
-    else:  # reproduced by its own engine, then audited on the reference loop's run of the same robot
+    else:  # reproduced by its own engine, then audited on another engine's run of the same robot
         from vdcgraph.simulation import simulate
 
         _compare_csv(files["timeseries.csv"], header, data, simulate(model, float(duration), engine=engine))
@@ -942,7 +990,7 @@ def audit_run_dir(run_dir: str | Path, *, mesh_study: bool = True) -> AuditRepor
     report = audit(model, float(duration), mesh_study=mesh_study, result_flows=(result, flows))
     report.meta["run_dir"] = str(d)
     report.meta["saved_engine"] = engine
-    report.meta["engine_gap"] = engine_gap  # largest |reference - saved| / max|saved| over the columns
+    report.meta["engine_gap"] = engine_gap  # largest |audited - saved| / max|saved| over the columns
     return report
 
 

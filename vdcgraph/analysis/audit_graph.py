@@ -478,23 +478,23 @@ class _Quad:
         slow, fast = _columns(omega * h <= 1.0), _columns(omega * h > 1.0)
         if slow is not None:
             ck = const.ck[:, slow]
-            Qv = Qs[:, :, slow]
-            np.multiply(q0[:, slow], ck[:, None, :, 0], out=Qv)
-            Qv += qd0[:, slow] * ck[:, None, :, 1]
-            Qv += b0[:, slow] * ck[:, None, :, 2]
+            Qs[:, :, slow] = q0[:, slow] * ck[:, None, :, 0] + qd0[:, slow] * ck[:, None, :, 1] \
+                + b0[:, slow] * ck[:, None, :, 2]
             for k in range(1, nI):
-                np.subtract(h**k * q1[:, slow], k * Qs[k - 1][:, slow], out=Ds[k][:, slow])
+                Ds[k][:, slow] = h**k * q1[:, slow] - k * Qs[k - 1][:, slow]
         if fast is not None:
             w2 = omega[fast] ** 2
             zw = 2.0 * zeta[fast] * omega[fast]
-            qa, qb, va, vb, bf = q0[:, fast], q1[:, fast], qd0[:, fast], qd[1:, fast], b0[:, fast]
-            D_prev = None
+            qb, va, vb, bf = q1[:, fast], qd0[:, fast], qd[1:, fast], b0[:, fast]
+            D_prev = Ds[0][:, fast]
             for k in range(nI):
-                D = Ds[k][:, fast]  # int tau^k q'
-                if k:
-                    np.subtract(h**k * qb, k * Qs[k - 1][:, fast], out=D)
+                if k:  # int tau^k q'
+                    D = h**k * qb - k * Qs[k - 1][:, fast]
+                    Ds[k][:, fast] = D
+                else:
+                    D = D_prev
                 Dpp = h**k * vb - (va if k == 0 else k * D_prev)  # int tau^k q''
-                np.divide(bf * (h ** (k + 1) / (k + 1)) - Dpp - zw * D, w2, out=Qs[k][:, fast])
+                Qs[k][:, fast] = (bf * (h ** (k + 1) / (k + 1)) - Dpp - zw * D) / w2
                 D_prev = D
         self.Qm = list(Qs)
         self.Q0, self.Q1, self.Q2 = self.Qm[0], self.Qm[1], self.Qm[2]
@@ -553,17 +553,19 @@ class _Quad:
         k = np.arange(1, C.shape[1])[None, :, None]
         return C[:, 1:] * k
 
-    def ss(self, A: Array, G: Array) -> Array:
+    def _ss_terms(self, A: Array, G: Array) -> Array:
+        """``sum_j int_0^h tau^(i + j) g_j`` against ``a_i``, per interval, degree i and component."""
         a, g = self.lin(A), self.lin(G)
         i, j = np.arange(a.shape[1])[:, None], np.arange(g.shape[1])[None, :]
         H = self.h ** (i + j + 1) / (i + j + 1)  # int_0^h tau^(i + j)
-        return np.einsum("nid,njd,ij->n", a, g, H, optimize=True)
+        return a * np.matmul(H, g)
+
+    def ss(self, A: Array, G: Array) -> Array:
+        return self._ss_terms(A, G).sum(axis=(1, 2))
 
     def ss_parts(self, A: Array, G: Array) -> Array:
         """:meth:`ss` per component ``(n - 1, d)``: sums of columns are the integrals of sub-products."""
-        a, g = self.lin(A), self.lin(G)
-        i, j = np.arange(a.shape[1])[:, None], np.arange(g.shape[1])[None, :]
-        return np.einsum("nid,njd,ij->nd", a, g, self.h ** (i + j + 1) / (i + j + 1), optimize=True)
+        return self._ss_terms(A, G).sum(axis=1)
 
     def sp_qd_parts(self, A: Array, Lqd: Array) -> Array:
         """:meth:`sp` on the rates only, per component ``(n - 1, d)``."""
@@ -837,7 +839,11 @@ def compute_graph_flows(model: Any, plant: Any, controller: Any, data: GraphData
     move_end = (float(getattr(traj, "start", 0.0)) + float(traj.duration)) if getattr(traj, "duration", None) else None
     corner_s, corner_i = _corners(src, data.t[sl], h)
     info: dict[str, Any] = {"n_modes_plant": nm, "n_modes_mesh": int(asm.M.shape[0]), "propagation": src.method,
-                            "series_order": src.K, "jet_cutoff": src.cutoff, "move_end": move_end}
+                            "series_order": src.K, "jet_cutoff": src.cutoff, "move_end": move_end,
+                            # a pivot or clamped base: the solver releases the tip's required slope (solved so
+                            # that the constrained base values are zero), the end effector's (47) slope rate is
+                            # not the field's by design
+                            "tip_slope_released": bool(getattr(src, "_release", False))}
 
     # ---- flexible links: the required field on the plant's nodes, one Hermite discretization
     for mesh in asm.links:

@@ -197,8 +197,8 @@ def lift(sys: JointSystem, cols: NDArray[np.intp], L: int | None = None) -> Lift
 
 def run(lifted: Lifted, w0: NDArray[np.float64], V: NDArray[np.float64], n_steps: int, out: NDArray[np.float64],
         *, stop: Any = None, progress: Any = None, snapshot_every: int | None = None,
-        n_plant: int = 0, step_one: Any = None, on_chunk: Any = None,
-        chunk: int | None = None) -> tuple[int, list[tuple[int, NDArray[np.float64], NDArray[np.float64]]]]:
+        n_plant: int = 0, step_one: Any = None,
+        on_chunk: Any = None) -> tuple[int, list[tuple[int, NDArray[np.float64], NDArray[np.float64]]]]:
     """March (L2) over ``n_steps`` samples, writing ``z_k`` into ``out[k]``.
 
     Parameters
@@ -217,8 +217,6 @@ def run(lifted: Lifted, w0: NDArray[np.float64], V: NDArray[np.float64], n_steps
         ``on_chunk(k0, k1, W)`` after each chunk's rows ``out[k0:k1]`` are written, with ``W`` the joint
         states at the chunk's block starts (``W[j]`` is ``w`` at sample ``k0 + j L``): what a streaming
         observer rebuilds the samples it wants from. It may raise to end the run.
-    chunk : int, optional
-        Samples per chunk (rounded down to whole blocks); default: about a hundred chunks of at most 4096.
 
     Returns
     -------
@@ -229,7 +227,7 @@ def run(lifted: Lifted, w0: NDArray[np.float64], V: NDArray[np.float64], n_steps
     L, n_z = lifted.L, lifted.n_z
     n_blocks = -(-n_steps // L)
     report = max(1, n_steps // 100)
-    per_chunk = max(1, min(n_blocks, 4096 // L, report // L) if chunk is None else min(n_blocks, chunk // L))  # ~100 chunks: progress and stop requests
+    per_chunk = max(1, min(n_blocks, 4096 // L, report // L))  # ~100 chunks: progress and stop requests
     w = np.array(w0, dtype=float)
     snaps: list[tuple[int, NDArray[np.float64], NDArray[np.float64]]] = []
     A_L, Rt, Ot, Tt = lifted.A_L, lifted.Rt, lifted.Ot, lifted.Tt

@@ -279,11 +279,14 @@ def _lifted_loop(P: Any, C: Any, x: np.ndarray, s: np.ndarray, ref: np.ndarray, 
         return None
     n = meas_log.shape[0]
     n_y, n_u = sys.n_meas, sys.n_u
-    parts = [ref.reshape(n, -1), noise if noise is not None else np.zeros((n, n_y))]
+    # v = [r, n, d]: only the inputs that are not 0 over the whole run are lifted (the others cost nothing);
+    # each part is scanned where it is (no copy of the whole v: a long run's inputs are tens of MB)
+    parts = [(ref.reshape(n, -1), 0)]  # (columns, their first column in v)
+    if noise is not None:
+        parts.append((noise, sys.n_ref))
     if sys.n_load:
-        parts.append(load_values)
-    V = np.hstack(parts)
-    cols = np.flatnonzero(np.any(V != 0.0, axis=0))  # inputs that stay 0 over the run cost nothing
+        parts.append((load_values, sys.n_ref + n_y))
+    cols = np.concatenate([o + np.flatnonzero(np.any(P_ != 0.0, axis=0)) for P_, o in parts])
     L = lifted.block_length(sys.n, sys.H.shape[0], cols.size)
     if chunked is not None:  # blocks of the logger's shape period: its shape steps are block starts
         L = int(min(128, max(1, getattr(chunked, "every", L))))
@@ -297,7 +300,11 @@ def _lifted_loop(P: Any, C: Any, x: np.ndarray, s: np.ndarray, ref: np.ndarray, 
         return None
     n_pad = -(-n // lf.L) * lf.L
     Vu = np.zeros((n_pad, cols.size))
-    Vu[:n] = V[:, cols]
+    j = 0
+    for P_, o in parts:
+        c = cols[(cols >= o) & (cols < o + P_.shape[1])] - o
+        Vu[:n, j: j + c.size] = P_[:, c]
+        j += c.size
     Gu = np.ascontiguousarray(sys.Gam[:, cols])
 
     def step_one(w: np.ndarray, k: int) -> np.ndarray:
@@ -335,12 +342,9 @@ def _lifted_loop(P: Any, C: Any, x: np.ndarray, s: np.ndarray, ref: np.ndarray, 
             z = out[k]
             chunked.take(k, Wk[:, :n_p], S1, z[:, :n_y], z[:, n_y : n_y + n_u])
 
-    chunk = None
-    if blocks is not None:
+    if blocks is not None:  # (the chunks are the plain run's: the same arithmetic, to the last bit)
         jm = lifted.joint_map(P, C)
-        Rp = np.zeros((n_pad, ref.size // max(n, 1)))
-        Rp[:n] = ref.reshape(n, -1)
-        chunk = max(lf.L, 4096 // lf.L * lf.L)
+        R_all = ref.reshape(n, -1)
 
         def on_chunk(k0: int, k1: int, W: np.ndarray) -> None:
             if not finite(k0, k1):
@@ -348,17 +352,18 @@ def _lifted_loop(P: Any, C: Any, x: np.ndarray, s: np.ndarray, ref: np.ndarray, 
             meas_log[k0:k1] = out[k0:k1, :n_y]
             ctrl_log[k0:k1] = out[k0:k1, n_y + n_u :]
             m = W.shape[0] * lf.L
-            Yp, Up = np.zeros((m, n_y)), np.zeros((m, n_u))
+            Yp, Up, Rp = np.zeros((m, n_y)), np.zeros((m, n_u)), np.zeros((m, R_all.shape[1]))
             Yp[: k1 - k0] = out[k0:k1, :n_y]
             Up[: k1 - k0] = out[k0:k1, n_y : n_y + n_u]
-            w = lifted.block_states(jm, W, Yp, Up, Rp[k0 : k0 + m], lf.L)[: k1 - k0 + 1]
+            Rp[: k1 - k0] = R_all[k0:k1]
+            w = lifted.block_states(jm, W, Yp, Up, Rp, lf.L)[: k1 - k0 + 1]
             blocks.take_block(k0, w, Yp[: k1 - k0], Up[: k1 - k0])
 
     try:
         with interrupts.polling(), blas_threads(sys.n):
             k_end, snaps = lifted.run(lf, np.concatenate([x, s]), Vu, n, out, stop=interrupts.requested,
                                       progress=progress, snapshot_every=snapshot_every, n_plant=sys.n_plant,
-                                      step_one=step_one, on_chunk=on_chunk, chunk=chunk)
+                                      step_one=step_one, on_chunk=on_chunk)
     except _Diverged:
         return None
     if not finite(0, k_end):
