@@ -183,7 +183,7 @@ def table_links(links: list[int]) -> None:
     from vdcgraph import control
     from vdcgraph import plant as plant_mod
     from vdcgraph.analysis.stability import blas_threads
-    from vdcgraph.description import load_robot_text
+    from vdcgraph.graph.load import load_robot_text
 
     print("\n3. time per step against links, one more step of simulate (CPU time, 1.2 s minus 0.2 s runs, best of 3) [us/step]")
     print(f"   {'links':>5s} {'states':>6s} {'build [s]':>9s} {'reference':>10s} {'structured':>10s}"
@@ -213,7 +213,7 @@ def table_links(links: list[int]) -> None:
 
 STAB = """
 import json, resource, sys, time
-from vdcgraph.description import load_robot, load_robot_text
+from vdcgraph.graph.load import load_robot, load_robot_text
 from vdcgraph.analysis.stability import stability
 from vdcgraph.errors import ConfigError
 arg = sys.argv[1]

@@ -20,11 +20,7 @@ PKG = ROOT / "vdcgraph"
 CORE = {"description", "subsystems", "graph", "fem", "plant", "control", "errors", "files", "interrupts"}
 
 # Edges left on purpose, each with its reason; remove an entry when its reason goes.
-EXEMPT_EDGES = {
-    ("description", "graph"): "compatibility re-export vdcgraph.description.load_robot (a module __getattr__) for "
-                              "cli.py, analysis/audit.py and sweeps/, which other helpers own: they move to "
-                              "vdcgraph.graph.load, then this goes",
-}
+EXEMPT_EDGES: dict[tuple[str, str], str] = {}
 
 # Cycles among the outer packages, owned by other work in progress (issue 11 item 7: argparse and the audit
 # move out of analysis/viz; the runner's viewer hooks): allowed to exist only among these.
@@ -83,14 +79,13 @@ def test_the_core_packages_lie_on_no_cycle():
 def test_description_knows_no_type_and_no_graph():
     _, where = _graph()
     assert ("description", "subsystems") not in where, where.get(("description", "subsystems"))
-    files = {w.split(":")[0] for w in where.get(("description", "graph"), [])}
-    assert files <= {"description/__init__.py"}, where.get(("description", "graph"))  # the re-export only
+    assert ("description", "graph") not in where, where.get(("description", "graph"))
 
 
-def test_the_old_entry_points_still_load():
+def test_load_robot_has_one_home():
     import vdcgraph
     import vdcgraph.description as description
     from vdcgraph.graph import load
 
     assert vdcgraph.load_robot is load.load_robot
-    assert description.load_robot is load.load_robot and description.load_robot_text is load.load_robot_text
+    assert not hasattr(description, "load_robot")  # the compatibility re-export is gone: one way in

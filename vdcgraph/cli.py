@@ -928,8 +928,8 @@ def _audit(args: argparse.Namespace) -> int:
 
     from vdcgraph import interrupts
     from vdcgraph.analysis.audit import audit, audit_run_dir
-    from vdcgraph.description import load_robot
     from vdcgraph.files import prepare_out_dir
+    from vdcgraph.graph.load import load_robot
 
     if "\0" in args.target:
         raise ConfigError(f"{args.target!r}: a file name cannot hold a NUL byte")

@@ -225,7 +225,7 @@ MARCH = {"plant": {"zeta": 0.01}, "controller": {"propagation": "marching", "tip
 
 
 def _chain3(**overrides):
-    from vdcgraph.description import load_robot_text
+    from vdcgraph.graph.load import load_robot_text
 
     m = load_robot_text(CHAIN3, "chain3.yaml")
     return m.with_overrides(**overrides) if overrides else m

@@ -28,8 +28,8 @@ from vdcgraph.analysis.plant_set import (
 )
 from vdcgraph.analysis.stability import closed_loop_matrix, stability
 from vdcgraph.cli import main
-from vdcgraph.description import load_robot, load_robot_text
 from vdcgraph.errors import ConfigError
+from vdcgraph.graph.load import load_robot, load_robot_text
 
 DAMPED = ["system1_damped", "system2_damped"]
 

@@ -11,9 +11,9 @@ import pytest
 from tests.conftest import ROBOTS
 from vdcgraph.control import build_controller, compile_linear
 from vdcgraph.control.damping import discretize
-from vdcgraph.description import load_robot, load_robot_text
 from vdcgraph.description.damping import BandPass, Ppf
 from vdcgraph.errors import ConfigError
+from vdcgraph.graph.load import load_robot, load_robot_text
 
 PATH = "  base_damper: {type: filtered, order: 4, cutoff: 10.0}   # 4 x first order at 10 Hz on the velocity errors\n"
 

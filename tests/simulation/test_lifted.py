@@ -95,7 +95,7 @@ def test_quantization_and_observers_take_the_reference_loop(robot_variant):
 def test_open_loop_is_lifted_too():
     """The open-loop driver (u = r, no state) takes the lifted engine: the Exudyn reference beam's case."""
     text = (ROBOTS / "system1_robust.yaml").read_text()
-    from vdcgraph.description import load_robot_text
+    from vdcgraph.graph.load import load_robot_text
 
     text = text.split("controller:")[0].replace("task:", "x_task:").split("x_task:")[0]
     text += ("controller:\n  type: open_loop\n  force: {type: sine, amplitude: 0.05, frequency: 3.0, phase: 0.0}\n"

@@ -283,7 +283,7 @@ def _refined(model: Any, coarser: bool = False) -> tuple[Any, str] | None:
     import dataclasses
     import re
 
-    from vdcgraph.description import load_robot_text
+    from vdcgraph.graph.load import load_robot_text
 
     if model.controller.propagation == "series":
         K = int(model.controller.series_order)
@@ -937,8 +937,8 @@ def audit_run_dir(run_dir: str | Path, *, mesh_study: bool = True) -> AuditRepor
     a finite number of seconds > 0 within the robot's limits, ``timeseries.csv`` a header and rows of
     numbers. Any problem is one ConfigError line naming the file, raised before the re-run starts.
     """
-    from vdcgraph.description import load_robot_text
     from vdcgraph.description.loader import decode_source, read_bytes_limited, source_hash
+    from vdcgraph.graph.load import load_robot_text
 
     d = Path(run_dir)
     files = {n: d / n for n in ("robot.yaml", "summary.json", "timeseries.csv")}

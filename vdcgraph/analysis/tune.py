@@ -371,9 +371,9 @@ def tune_command(args: Any) -> int:
     """``vdcgraph tune FILE [--out DIR] [--evals N] [--mode2-weight W]``."""
     from pathlib import Path
 
-    from vdcgraph.description import load_robot
     from vdcgraph.errors import ConfigError
     from vdcgraph.files import prepare_out_dir
+    from vdcgraph.graph.load import load_robot
 
     if args.evals < 1 or args.evals > 100_000:
         raise ConfigError(f"--evals must be between 1 and 100000 (got {args.evals})")

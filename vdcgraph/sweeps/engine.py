@@ -147,7 +147,7 @@ def _run_columns(sw: SweepSpec) -> list[str]:
     if "simulate" not in sw.compute:
         return []
     if sw.fingerprint not in _RUN_COLUMNS:
-        from vdcgraph.description import load_robot
+        from vdcgraph.graph.load import load_robot
         from vdcgraph.graph.signals import input_names
 
         names: list[str] = []

@@ -41,7 +41,7 @@ def _base_model(job: Job) -> Any:
     if model is None:
         from pathlib import Path
 
-        from vdcgraph.description import load_robot_text
+        from vdcgraph.graph.load import load_robot_text
 
         model = load_robot_text(job.robot_text, job.robot_path, base_dir=Path(job.robot_path).parent)
         _MODELS[key] = model

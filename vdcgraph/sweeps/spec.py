@@ -529,7 +529,7 @@ def _compute(node: YNode | None, ctx: Context) -> dict[str, dict[str, Any]]:
 
 def _check_values(robots: list[RobotRef], grid: list[Axis], dists: list[Distribution], ctx: Context) -> None:
     """Apply every written value to every robot once, so a bad path or value is located in the sweep file."""
-    from vdcgraph.description import load_robot
+    from vdcgraph.graph.load import load_robot
 
     models = []
     for r in robots:
