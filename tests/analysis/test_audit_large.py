@@ -37,7 +37,7 @@ def test_two_link_large_cut_with_the_actual_wrench(two_link):
     assert j.verdict in ("pass", "warn") and j.details["gross_J"] > 0.0
 
 
-def test_link_budgets_are_reported_not_judged(two_link):
+def test_chain_link_budgets_are_reported_not_judged(two_link):
     for name in ("link1", "link2"):
         b = two_link.check(f"budget.{name}")
         assert b.details["judged"] is False and "not judged" in b.reason
@@ -73,13 +73,42 @@ def test_a_wrong_plant_velocity_fails_the_actual_cut(monkeypatch):
     assert r.check("cut.1.actual").verdict != "pass", r.check("cut.1.actual").reason
 
 
+def _rotary(monkeypatch=None, law_rho=1.0):
+    """rotary_large audited over 1 s; with ``law_rho`` != 1 the law's series (its required field from the tip to
+    the base, hence its base moment m_Br) is built with that multiple of the link's rho: a mutated link law."""
+    if law_rho != 1.0:
+        from vdcgraph.control import large_motion
+        from vdcgraph.control.series import series_jet_transfer
+
+        build = large_motion.build_graph_solver
+
+        def mutated(model, dT):
+            s = build(model, dT)
+            for ln in s.links:
+                ln.T = series_jet_transfer(s.K, law_rho * ln.rho, ln.EI, ln.length)
+            return s
+
+        monkeypatch.setattr(large_motion, "build_graph_solver", mutated)
+    return audit(vdcgraph.load_robot("rotary_large"), 1.0)
+
+
 def test_rotary_large_hub_law_port_and_budgets():
-    r = audit(vdcgraph.load_robot("rotary_large"), 1.0)
+    r = _rotary()
     assert r.check("hub.law").verdict == "pass" and r.check("hub.law").value < 1e-6
     assert r.check("outer.hub").details["gross_J"] > 0.0
     assert not [c for c in r.checks if c.kind == "cut"]  # one link on a pivot: no inner cut
     assert np.isfinite(r.check("outer.hub").value)
-    b = r.check("budget.link")
-    assert b.details["judged"] is False and b.details["nu_max_J"] > 0.0
-    assert "info  budget.link" in r.text()  # shown as reported, not as a verdict
+    b = r.check("budget.link")  # judged: it closes (0.32 % over 3 s; the plant's own step 0.05 %)
+    assert b.details["judged"] is True and b.verdict == "pass" and b.value < 0.02, b.reason
+    assert b.details["nu_max_J"] > 0.0 and b.details["scale_J"] > 1e-6
+    assert "pass  budget.link" in r.text()
     assert r.check("budget.tip").verdict == "pass" and r.verdict == "pass"
+
+
+def test_a_mutated_link_law_fails_its_budget(monkeypatch):
+    """The link budget can fail: the law's required field built with half the link's rho (its base moment no
+    longer the field's) leaves nu's rate unbalanced; the hub law's identity still holds (it is the hub's)."""
+    r = _rotary(monkeypatch, law_rho=0.5)
+    assert r.check("hub.law").verdict == "pass"
+    b = r.check("budget.link")
+    assert b.verdict != "pass" and b.value > 0.02, b.reason

@@ -19,8 +19,11 @@ Judged, with the plant's state (a ``simulate`` observer keeps it, with the law's
 ``joint.<j>.dissipation``  the energy ``(qd_r - qd)(tau_r - tau)`` (the plant's exact qd) puts into the nu's.
 ``budget.<end effector>``  its budget in the law's sampled view (as for small motion).
 
-Reported, not judged (:data:`BUDGET_GAP`): every link's budget (its nu in its reference frame against the
-integral of its flows, the dropped terms, the plant's damping and geometric stiffness) and the sum of nu.
+``budget.<link>``  a single link's budget on a pivot: its nu in its reference frame against the integral of its
+             flows, the dropped terms, the plant's damping and geometric stiffness (the last two as generalized
+             forces on the modal coordinates: they do no work on the frame's turn).
+
+Reported, not judged (:data:`BUDGET_GAP`): a chain's link budgets and the sum of nu.
 """
 
 from __future__ import annotations
@@ -37,8 +40,8 @@ __all__ = ["BUDGET_GAP", "SCOPE", "audit_large_motion"]
 
 #: The label of a large-motion audit (printed first by ``vdcgraph audit``).
 SCOPE = ("large-motion audit: each inner cut from both sides (the law's values and the actual wrench), the hub law "
-         "and port, the joints, the end effector's budget; the links' budgets and the sum of nu are reported, not "
-         "judged (docs/theory.md section 6b, Audit)")
+         "and port, the joints, the end effector's budget, a single link's budget; a chain's link budgets and the sum "
+         "of nu are reported, not judged (docs/theory.md section 6b, Audit)")
 
 
 def _rows(S: dict[str, np.ndarray], i: int, side: str, what: str) -> np.ndarray:
@@ -135,14 +138,17 @@ def audit_large_motion(model: Any, duration: float | None = None) -> Any:
                                    reason, {"wrench_rel": wr, "velocity_rel": vr, "velocity_error_rel": ve,
                                             "power_rel": pw, "scale_J": scale}),
                              "time discretization" if ve > max(wr, vr) else "unexplained"))
-    fl = _flows(model, P, rec, result)
+    # a single link's budget is judged: Simpson on 8 sub-intervals resolves the pinned link's stiffest mode
+    # (1847 Hz on rotary_large: 2.9 rad per 0.25 ms, residual 1.8 % on 4, 0.32 % on 8); a chain's judged cut
+    # checks pass on 4 (its budgets are reported)
+    fl = _flows(model, P, rec, result, sub=4 if rec.chain else 8)
     more, series = _budget_checks(model, rec, fl, result)
     checks += more
     _noise_floor(checks, max(float(c.details.get("scale_J", 0.0)) for c in checks if c.kind == "budget"))
     meta = {"robot_name": model.name, "source": model.source_path, "robot_sha256": model.source_hash,
             "duration": float(result.t[-1]), "dt": h, "diverged": result.diverged, "scope": SCOPE,
-            "not_audited": "the verdict of the links' budgets and of the sum of nu (reported: they do not close yet, "
-                           "docs/theory.md section 6b, Audit)",
+            "not_audited": "the verdict of a chain's link budgets and of the sum of nu (reported: a link beyond a "
+                           "joint does not close yet, docs/theory.md section 6b, Audit)",
             "propagation": model.controller.propagation}
     if result.diverged:
         checks.append(Check("run.diverged", "global", "run", "fail", float(result.summary["diverged_at"]), {},
@@ -324,11 +330,13 @@ def _link_terms(g: _LinkGeometry, pts: dict[str, Any], req: dict[str, np.ndarray
     N_r = req["FT"][0] + rho * (g.length - x) * (a_x + X0tt) - 0.5 * rho * om * om * (g.length**2 - x**2)
     ePx_r1 = cd * (-c3 * pts["w1"]) - sd * ePw  # d/dx of e_P's axial row in the reference axes
     W_ax = float(wq @ (ePx_r1 * N_r))
-    W_damp = float(wq @ (ePy * pts["damping"]))
+    # the modal damping acts on the modal coordinates only (generalized force D eta_t): its virtual power is
+    # c_m . D eta_t, not int e_P,y rho Psi D eta_t (that distributed force would also work on the frame's turn)
+    W_damp = float(cm @ pts["damping_q"])
     W_spin = 0.0
     if stiffening:
         N = 0.5 * rho * pts["omega"] ** 2 * (g.length**2 - x**2)
-        W_spin = float(wq @ (N * pts["w1"] * ePw))
+        W_spin = float(wq @ (N * pts["w1"] * (P1 @ cm)))
     # the Ritz space turns with the body frame (rate omega_b): d/dt of the fit is the fit of d/dt e plus
     # -omega_b int rho e_P . J (e - e_P) (the turn of the space against the error's part outside it)
     rx, ry = eb[:, 0] - ePx, eb[:, 1] - ePy
@@ -409,6 +417,7 @@ def _flows(model: Any, plant: Any, rec: _LawRecorder, result: Any, sub: int = 4)
     W = np.zeros((nl, n - 1, len(keys)))
     e_ends = np.zeros((nl, n, 2, 3))
     FB_act = np.zeros((nl, n, 3))
+    nu_end = np.zeros((nl, n - 1))  # nu at the end of each interval's re-run (the ODE's step, not the plant's)
     for k in range(n):
         t0 = at(X[k], U[k], req[k])
         for i, t_ in enumerate(t0):
@@ -419,26 +428,25 @@ def _flows(model: Any, plant: Any, rec: _LawRecorder, result: Any, sub: int = 4)
         for j in range(sub + 1):
             tj = t0 if j == 0 else at(x, U[k], mix(req[k], req[k + 1], j / sub))
             W[:, k] += simpson[j] * np.array([[t_[key] for key in keys] for t_ in tj])
+            if j == sub:
+                nu_end[:, k] = [t_["nu"] for t_ in tj]
             if j < sub:
                 fine.step(x, U[k])
-    return {"nu": nu, "W": W, "e_ends": e_ends, "F_B": FB_act, "geo": geo, "req": req, "h": h}
+    return {"sub": sub, "nu": nu, "nu_end": nu_end, "W": W, "e_ends": e_ends, "F_B": FB_act, "geo": geo, "req": req, "h": h}
 
 
-#: What the link budgets' residual is, measured (the reason of every budget check and docs/theory.md section 6b).
-BUDGET_GAP = ("not judged yet: the large-motion link budget does not close (residual 0.7 % to 31 % of its power "
-              "scale on the bundled robots). Its pieces hold on their own (nu's rate against its finite differences, "
-              "the required field's side by parts to round-off, the cut with the actual wrench), but right after every "
-              "command step the plant's massless root answers within the period and the terms, fitted to the plant's "
-              "modal space, do not balance; finer dT does not close it, so no named cause is shown. What would is "
-              "auditing the plant's own discrete map with the required field on its mesh (docs/theory.md section 6b, "
-              "Audit)")
+#: Why a chain's link budgets are reported, not judged (measured; the reason of their checks and docs/theory.md 6b).
+BUDGET_GAP = ("not judged for a chain: a pinned single link's budget closes (rotary_large 0.32 % of its power scale, "
+              "3 s), but on two_link_large (3 s, 8 sub-intervals) link1 closes to 2.4 % and link2, beyond the elbow, "
+              "only to 34 %, the plant's step against the re-run's 0.05 % and 0.2 % of it: a term of a link whose base "
+              "moves is still missing (docs/theory.md section 6b, Audit)")
 
 
 _FLOW_NAMES = ("p_B", "p_T", "law", "damping", "spin", "truncation")
 
 
 def _budget_checks(model: Any, rec: _LawRecorder, fl: dict[str, Any], result: Any) -> tuple[list[Any], dict[str, Any]]:
-    """The budget of every link (reported, not judged: :data:`BUDGET_GAP`), the end effector's (judged, in
+    """The budget of every link (judged for a single link; a chain's reported: :data:`BUDGET_GAP`), the end effector's (judged, in
     the law's sampled view), the cuts' full flows with the actual wrench (judged), the joints' dissipation
     (judged) and the sum of nu (reported)."""
     from vdcgraph.analysis.audit import TOLERANCES, Check, _cum, _end_effector_budget, _named, _verdict
@@ -454,20 +462,33 @@ def _budget_checks(model: Any, rec: _LawRecorder, fl: dict[str, Any], result: An
         Wi = W[i, :, :6]
         rhs = Wi[:, 0] - Wi[:, 1] + Wi[:, 2:].sum(axis=1)
         res = (nu[i] - nu[i, 0]) - _cum(rhs)
+        # the plant's own step against the re-run's (the ODE's) in nu: the plant integrator's share of res
+        step = _cum(nu[i, 1:] - fl["nu_end"][i])
         scale = float(np.abs(Wi).sum() + nu[i].max() - nu[i].min()) or 1e-300
         b = float(np.abs(res).max() / scale)
+        b_step = float(np.abs(step).max() / scale)
+        v = _verdict(b, TOLERANCES["budget"]) if not rec.chain else "pass"
         ints = {f"int_{k}_J": float(Wi[:, j].sum()) for j, k in enumerate(_FLOW_NAMES)}
         reason = (f"nu (1/2 int rho |e_P|^2 + 1/2 int EI (Z_r'' - w'')^2, e_P the velocity error fitted to the plant's "
-                  f"modal space, in the link's reference frame; docs/theory.md section 6b) against the integral of "
+                  f"modal space, in the link's reference frame; docs/theory.md section 6b) matches the integral of "
                   f"p_B - p_T (the actual wrenches from the plant's momentum and the motor torques) + the dropped terms + "
-                  f"the plant's damping and geometric stiffness acting on the error: residual {100 * b:.3g} % of the "
+                  f"the plant's damping and geometric stiffness acting on the error to {100 * b:.3g} % of the "
                   f"power scale {scale:.3g} J ({float(np.abs(res).max()):.3g} J; nu peaks at {float(nu[i].max()):.3g} J; "
                   f"int p_B {ints['int_p_B_J']:.3g} J, int p_T {ints['int_p_T_J']:.3g} J, dropped {ints['int_law_J']:.3g} J, "
                   f"damping {ints['int_damping_J']:.3g} J, geometric stiffness {ints['int_spin_J']:.3g} J, the modes' "
-                  f"truncation {ints['int_truncation_J']:.3g} J). Reported, {BUDGET_GAP}.")
-        checks.append(Check(f"budget.{g.name}", "budget", g.name, "pass", b, not_judged, reason,
-                            ints | {"judged": False, "residual_rel": b, "abs_J": float(np.abs(res).max()),
-                                    "nu_max_J": float(nu[i].max()), "power_scale_J": scale, "scale_J": scale}))
+                  f"truncation {ints['int_truncation_J']:.3g} J); of it the plant's step against the re-run's "
+                  f"{100 * b_step:.3g} %, the rest the flows' quadrature over the hold intervals ({fl['sub']} sub-intervals).")
+        if rec.chain:
+            reason += f" Reported, {BUDGET_GAP}."
+        cause = "unexplained"
+        if v != "pass" and b_step > 0.5 * b:
+            reason += " The plant's integrator (its held terms over a substep) is most of it: more plant substeps."
+            cause = "time discretization"
+        checks.append(_named(Check(f"budget.{g.name}", "budget", g.name, v, b,
+                                   not_judged if rec.chain else TOLERANCES["budget"], reason,
+                                   ints | {"judged": not rec.chain, "residual_rel": b, "plant_step_rel": b_step,
+                                           "abs_J": float(np.abs(res).max()), "nu_max_J": float(nu[i].max()),
+                                           "power_scale_J": scale, "scale_J": scale}), cause))
         residuals.append(np.abs(res))
         scales.append(scale)
         series[f"nu.{g.name}"] = nu[i]

@@ -697,7 +697,9 @@ class LargeMotionPlant:
             angle [rad] and rate [rad/s]; ``w``, ``wt``, ``w1``, ``w2``, ``wt1`` (n_points,): deflection [m],
             its rate [m/s], slope [rad], curvature [1/m] and slope rate [rad/s] in the body frame; ``eta``, ``etat``:
             the modal amplitudes and their rates; ``damping`` (n_points,): the
-            modal damping's lateral force per unit length in the body frame, ``rho Psi (D eta_t)`` [N/m];
+            modal damping's lateral force per unit length in the body frame, ``rho Psi (D eta_t)`` [N/m], and
+            ``damping_q``: its generalized forces on the modal coordinates, ``D eta_t`` (it does no work on the
+            frame's own motion: use these for its virtual power);
             ``momentum`` (2,): the link's linear momentum ``int rho p_t dx`` [kg m/s].
         """
         n = self._n
@@ -711,7 +713,7 @@ class LargeMotionPlant:
         w, wt = P0 @ eta, P0 @ etat
         phi, om = float(fr.phi[L.port_in]), float(fr.omega[L.port_in])
         return {"phi": phi, "omega": om, "o": fr.o[L.port_in], "ot": fr.ot[L.port_in], "w": w, "wt": wt, "eta": eta, "etat": etat, "w1": P1 @ eta, "w2": P2 @ eta, "wt1": P1 @ etat,
-                "damping": L.rho * (P0 @ (self._D[L.cols] * etat)),
+                "damping": L.rho * (P0 @ (self._D[L.cols] * etat)), "damping_q": self._D[L.cols] * etat,
                 "momentum": self._momentum(fr, L, eta, etat)}
 
     def _momentum(self, fr: _Frames, L: _Link, eta: NDArray[np.float64], etat: NDArray[np.float64]
