@@ -56,9 +56,12 @@ def _to_b(v: np.ndarray, q: np.ndarray) -> np.ndarray:
     return np.column_stack([c * v[:, 0] + s * v[:, 1], -s * v[:, 0] + c * v[:, 1], v[:, 2]])
 
 
-def audit_large_motion(model: Any, duration: float | None = None) -> Any:
+def audit_large_motion(model: Any, duration: float | None = None, sub: int | None = None) -> Any:
     """Simulate a large-motion robot and audit its cut flows (module docstring). Returns an
-    :class:`~vdcgraph.analysis.audit.AuditReport` whose ``meta["scope"]`` is :data:`SCOPE`."""
+    :class:`~vdcgraph.analysis.audit.AuditReport` whose ``meta["scope"]`` is :data:`SCOPE`.
+
+    ``sub``: the Simpson sub-intervals per hold interval of the flows (even; default 8 for a single link,
+    4 for a chain, whose budgets are reported: :data:`BUDGET_GAP`)."""
     from vdcgraph import control
     from vdcgraph.analysis.audit import TOLERANCES, AuditReport, Check, _named, _noise_floor, _verdict, _worst
     from vdcgraph.analysis.audit_graph import _Replay
@@ -141,7 +144,7 @@ def audit_large_motion(model: Any, duration: float | None = None) -> Any:
     # a single link's budget is judged: Simpson on 8 sub-intervals resolves the pinned link's stiffest mode
     # (1847 Hz on rotary_large: 2.9 rad per 0.25 ms, residual 1.8 % on 4, 0.32 % on 8); a chain's judged cut
     # checks pass on 4 (its budgets are reported)
-    fl = _flows(model, P, rec, result, sub=4 if rec.chain else 8)
+    fl = _flows(model, P, rec, result, sub=sub or (4 if rec.chain else 8))
     more, series = _budget_checks(model, rec, fl, result)
     checks += more
     _noise_floor(checks, max(float(c.details.get("scale_J", 0.0)) for c in checks if c.kind == "budget"))
@@ -436,10 +439,11 @@ def _flows(model: Any, plant: Any, rec: _LawRecorder, result: Any, sub: int = 4)
 
 
 #: Why a chain's link budgets are reported, not judged (measured; the reason of their checks and docs/theory.md 6b).
-BUDGET_GAP = ("not judged for a chain: a pinned single link's budget closes (rotary_large 0.32 % of its power scale, "
-              "3 s), but on two_link_large (3 s, 8 sub-intervals) link1 closes to 2.4 % and link2, beyond the elbow, "
-              "only to 34 %, the plant's step against the re-run's 0.05 % and 0.2 % of it: a term of a link whose base "
-              "moves is still missing (docs/theory.md section 6b, Audit)")
+BUDGET_GAP = ("not judged for a chain at the default 4 sub-intervals: there the flows' Simpson rule does not "
+              "resolve the plant's stiffest mode (two_link_large: 54624 rad/s, the massless roots at the joints, 0.115 ms "
+              "period; link2 34 % over 3 s on 8 sub-intervals, 11 % on 16), on 32 the budgets close (over 1.5 s link1 "
+              "0.14 %, link2 0.41 % of their power scale), at about 3x this audit's time (docs/theory.md section 6b, "
+              "Audit)")
 
 
 _FLOW_NAMES = ("p_B", "p_T", "law", "damping", "spin", "truncation")
