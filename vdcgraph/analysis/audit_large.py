@@ -442,7 +442,7 @@ def _flows(model: Any, plant: Any, rec: _LawRecorder, result: Any, sub: int = 4)
 BUDGET_GAP = ("not judged for a chain at the default 4 sub-intervals: there the flows' Simpson rule does not "
               "resolve the plant's stiffest mode (two_link_large: 54624 rad/s, the massless roots at the joints, 0.115 ms "
               "period; link2 34 % over 3 s on 8 sub-intervals, 11 % on 16), on 32 the budgets close (over 1.5 s link1 "
-              "0.14 %, link2 0.41 % of their power scale), at about 3x this audit's time (docs/theory.md section 6b, "
+              "0.14 %, link2 0.41 % of their power scale), at about 6x this audit's time (docs/theory.md section 6b, "
               "Audit)")
 
 
