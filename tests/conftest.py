@@ -18,6 +18,13 @@ def pytest_configure(config: pytest.Config) -> None:
     import tempfile
 
     os.environ["VDCGRAPH_CACHE_DIR"] = config._vdcgraph_cache = tempfile.mkdtemp(prefix="vdcgraph-test-cache-")
+    # The tests of Ctrl-C (in this process, and in the subprocesses they signal) need SIGINT delivered. A
+    # background job of a non-interactive shell inherits it ignored, its children too, and then a test
+    # waits for an interruption that never comes: the session takes Python's own handler back.
+    import signal
+
+    if signal.getsignal(signal.SIGINT) is signal.SIG_IGN:
+        signal.signal(signal.SIGINT, signal.default_int_handler)
 
 
 def pytest_unconfigure(config: pytest.Config) -> None:

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import _thread
+import signal
 import subprocess
 import sys
 import threading
@@ -268,11 +269,17 @@ def test_serve_binds_localhost_only_and_answers(run, capsys):
             assert r.status == 200 and b"<html" in r.read(2000).lower()
         assert "Rerun web viewer: http://127.0.0.1:" in capsys.readouterr().out
         rerun_log.log_run(run, stream, rate_hz=10.0)
-        # finish() serves until Ctrl-C: deliver one to the main thread shortly.
-        timer = threading.Timer(1.0, _thread.interrupt_main)
-        timer.start()
-        finish()
-        timer.join()
+        # finish() serves until Ctrl-C: deliver one to the main thread shortly. A background job of a
+        # non-interactive shell inherits SIGINT ignored, and then interrupt_main does nothing and finish()
+        # would serve forever: Python's own Ctrl-C handler is installed for the test.
+        previous = signal.signal(signal.SIGINT, signal.default_int_handler)
+        try:
+            timer = threading.Timer(1.0, _thread.interrupt_main)
+            timer.start()
+            finish()
+            timer.join()
+        finally:
+            signal.signal(signal.SIGINT, previous)
         assert proc.poll() is not None  # the server is stopped
         assert "until Ctrl-C" in capsys.readouterr().out
     finally:
