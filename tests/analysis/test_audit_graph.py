@@ -405,3 +405,20 @@ def test_audit_on_the_lifted_engine_is_the_step_by_step_audit(name):
     c_ref, _, _ = evaluate_graph(f_ref)
     c_lif, _, _ = evaluate_graph(f_lif)
     assert [(c.id, c.verdict, c.cause) for c in c_ref] == [(c.id, c.verdict, c.cause) for c in c_lif]
+
+
+@pytest.mark.parametrize(("n", "m"), [(3, 7), (17, 33), (200, 40)])
+def test_march_projector_spline_is_scipys_not_a_knot(n, m):
+    """The marching audit's own spline (written out so that scipy.interpolate is not imported) equals
+    scipy's not-a-knot CubicSpline, values and slopes, to round-off; a spline of 3 points is refused."""
+    from scipy.interpolate import CubicSpline
+
+    from vdcgraph.analysis.audit_graph import not_a_knot_spline_maps
+
+    xc, xn = np.linspace(0.0, 1.5, n + 1), np.linspace(0.0, 1.5, m + 1)
+    cs = CubicSpline(xc, np.eye(n + 1), axis=0, bc_type="not-a-knot")
+    val, slope = not_a_knot_spline_maps(1.5, n, xn)
+    assert np.abs(val - cs(xn)).max() < 1e-12
+    assert np.abs(slope - cs(xn, 1)).max() < 1e-12 * np.abs(cs(xn, 1)).max()
+    with pytest.raises(ValueError, match="at least 4 points"):
+        not_a_knot_spline_maps(1.5, 2, xn)

@@ -142,15 +142,57 @@ class GraphData:
 def _march_projector(ln: Any, mesh: Any) -> Array:
     """Stored march field (N + 1 node values) -> the plant's local Hermite DOFs (value, slope per node), by
     a not-a-knot cubic spline: O(dx^4), far below the march's own O(dx)."""
-    from scipy.interpolate import CubicSpline
-
-    xc = np.linspace(0.0, ln.length, ln.N + 1)
     xn = np.linspace(0.0, mesh.length, mesh.n_elements + 1)
-    cs = CubicSpline(xc, np.eye(xc.size), axis=0, bc_type="not-a-knot")
-    P = np.zeros((2 * xn.size, xc.size))
-    P[0::2] = cs(xn)
-    P[1::2] = cs(xn, 1)
+    val, slope = not_a_knot_spline_maps(ln.length, ln.N, xn)
+    P = np.zeros((2 * xn.size, ln.N + 1))
+    P[0::2] = val
+    P[1::2] = slope
     return P
+
+
+def not_a_knot_spline_maps(length: float, n: int, x: Array) -> tuple[Array, Array]:
+    """The not-a-knot cubic spline through values at ``n + 1`` equally spaced points of ``[0, length]``, as
+    two linear maps: values at the points ``x`` and first derivatives there, each ``(x.size, n + 1)``.
+
+    The same spline as ``scipy.interpolate.CubicSpline(..., bc_type="not-a-knot")`` (tested), written out
+    so that an audit or a live view of a marching robot does not import scipy.interpolate (0.16 s of CPU
+    in a fresh process). From the second derivatives M at the points (uniform spacing h):
+    M_{i-1} + 4 M_i + M_{i+1} = 6 (y_{i-1} - 2 y_i + y_{i+1}) / h^2 inside, and a continuous third
+    derivative at the second and the last-but-one points (M_0 - 2 M_1 + M_2 = 0, likewise at the end).
+
+    Parameters
+    ----------
+    length : float
+        Length of the interval [m].
+    n : int
+        Number of spline intervals (>= 3).
+    x : ndarray
+        Where to evaluate, within [0, length] [m].
+    """
+    if n < 3:
+        raise ValueError(f"a not-a-knot spline needs at least 4 points (got {n + 1})")
+    h = length / n
+    A = np.zeros((n + 1, n + 1))
+    B = np.zeros((n + 1, n + 1))
+    i = np.arange(1, n)
+    A[i, i - 1], A[i, i], A[i, i + 1] = 1.0, 4.0, 1.0
+    B[i, i - 1], B[i, i], B[i, i + 1] = 6.0 / h**2, -12.0 / h**2, 6.0 / h**2
+    A[0, :3] = (1.0, -2.0, 1.0)
+    A[n, n - 2:] = (1.0, -2.0, 1.0)
+    K = np.linalg.solve(A, B)  # values -> second derivatives
+    x = np.asarray(x, dtype=float)
+    j = np.clip(np.floor(x / h).astype(int), 0, n - 1)
+    a, b = (j + 1) * h - x, x - j * h  # distances to the interval's right and left ends
+    r = np.arange(x.size)
+    E0 = np.zeros((x.size, n + 1))
+    E1 = np.zeros((x.size, n + 1))
+    E0[r, j], E1[r, j + 1] = 1.0, 1.0  # y_j, y_{j+1}
+    Mj, Mj1 = E0 @ K, E1 @ K
+    val = (Mj * (a**3 / (6 * h) - a * h / 6)[:, None] + Mj1 * (b**3 / (6 * h) - b * h / 6)[:, None]
+           + E0 * (a / h)[:, None] + E1 * (b / h)[:, None])
+    slope = (Mj * (-a**2 / (2 * h) + h / 6)[:, None] + Mj1 * (b**2 / (2 * h) - h / 6)[:, None]
+             + (E1 - E0) / h)
+    return val, slope
 
 
 class RowMap:
