@@ -1,6 +1,6 @@
 """The audit of large-motion runs (issue 15's Audit item, docs/theory.md section 6b "Audit"): every inner cut
 from both sides on the law's values and with the plant's actual wrench, the hub law and port, the joint, the end
-effector's budget (judged); the links' budgets and the sum of nu (reported, not judged: they do not close yet)."""
+effector's budget and every link's budget (judged); the sum of nu (reported, not judged)."""
 
 from __future__ import annotations
 
@@ -19,7 +19,7 @@ def two_link():
 
 def test_two_link_large_cut_flows_agree_from_both_sides(two_link):
     r = two_link
-    assert r.meta["scope"] == audit_large.SCOPE and "budgets" in r.meta["not_audited"]
+    assert r.meta["scope"] == audit_large.SCOPE and "sum of nu" in r.meta["not_audited"]
     assert "scope: large-motion audit" in r.text()
     c = r.check("cut.1")
     assert c.verdict == "pass", c.reason
@@ -37,12 +37,27 @@ def test_two_link_large_cut_with_the_actual_wrench(two_link):
     assert j.verdict in ("pass", "warn") and j.details["gross_J"] > 0.0
 
 
-def test_chain_link_budgets_are_reported_not_judged(two_link):
+def test_flow_subintervals_follow_the_stiffest_mode():
+    """sub: the least even count >= 4 with omega_max dT / sub <= MAX_TURN; rotary_large keeps its 8, the chain
+    (its joints' massless roots, 54624 rad/s) gets 32."""
+    from vdcgraph.plant import build_plant
+
+    got = {}
+    for name in ("rotary_large", "two_link_large"):
+        m = vdcgraph.load_robot(name)
+        got[name] = audit_large.flow_subintervals(build_plant(m).max_frequency(), float(m.simulation.dt))
+    assert got == {"rotary_large": 8, "two_link_large": 32}
+    assert audit_large.flow_subintervals(1.0, 1e-3) == 4
+
+
+def test_chain_link_budgets_are_judged_and_pass(two_link):
+    """Each link of the chain closes its budget on the sub-intervals its stiffest mode asks for (1 s: link1
+    about 0.05 %, link2 0.4 % of their power scale; on 8 sub-intervals link2 was 34 %, on 16 11 %)."""
     for name in ("link1", "link2"):
         b = two_link.check(f"budget.{name}")
-        assert b.details["judged"] is False and "not judged" in b.reason
-        assert np.isfinite(b.details["residual_rel"]) and b.details["nu_max_J"] > 0.0
-        assert b.details["power_scale_J"] > 0.0
+        assert b.details["judged"] is True and b.details["sub"] == 32
+        assert b.verdict == "pass" and b.value < 0.02, b.reason
+        assert b.details["nu_max_J"] > 0.0 and b.details["power_scale_J"] > 0.0
     assert "nu.link1" in two_link.series and two_link.series["nu.total"].min() >= 0.0
     assert two_link.check("global.nu").details["judged"] is False
 

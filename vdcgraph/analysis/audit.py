@@ -344,7 +344,7 @@ def audit(model: Model, duration: float | None = None, *, controller: Any = None
                               "plant)", Location(str(model.source_path)), "plant.model")
         from vdcgraph.analysis.audit_large import audit_large_motion
 
-        return audit_large_motion(model, duration)  # labelled: meta["scope"] (a chain's link budgets reported, not judged)
+        return audit_large_motion(model, duration)  # labelled: meta["scope"]
     result, flows = result_flows if result_flows is not None else record(model, duration, controller=controller,
                                                                         plant=plant, progress=progress)
     checks, series, numbers = evaluate_graph(flows)

@@ -19,11 +19,12 @@ Judged, with the plant's state (a ``simulate`` observer keeps it, with the law's
 ``joint.<j>.dissipation``  the energy ``(qd_r - qd)(tau_r - tau)`` (the plant's exact qd) puts into the nu's.
 ``budget.<end effector>``  its budget in the law's sampled view (as for small motion).
 
-``budget.<link>``  a single link's budget on a pivot: its nu in its reference frame against the integral of its
-             flows, the dropped terms, the plant's damping and geometric stiffness (the last two as generalized
-             forces on the modal coordinates: they do no work on the frame's turn).
+``budget.<link>``  every link's budget (a single link on a pivot, each link of a chain): its nu in its reference
+             frame against the integral of its flows, the dropped terms, the plant's damping and geometric
+             stiffness (the last two as generalized forces on the modal coordinates: they do no work on the
+             frame's turn); the flows by Simpson on :func:`flow_subintervals` sub-intervals per hold interval.
 
-Reported, not judged (:data:`BUDGET_GAP`): a chain's link budgets and the sum of nu.
+Reported, not judged (:data:`BUDGET_GAP`): the sum of nu.
 """
 
 from __future__ import annotations
@@ -36,12 +37,12 @@ import numpy as np
 
 from vdcgraph.errors import ConfigError, Location
 
-__all__ = ["BUDGET_GAP", "SCOPE", "audit_large_motion"]
+__all__ = ["BUDGET_GAP", "MAX_TURN", "SCOPE", "audit_large_motion", "flow_subintervals"]
 
 #: The label of a large-motion audit (printed first by ``vdcgraph audit``).
 SCOPE = ("large-motion audit: each inner cut from both sides (the law's values and the actual wrench), the hub law "
-         "and port, the joints, the end effector's budget, a single link's budget; a chain's link budgets and the sum "
-         "of nu are reported, not judged (docs/theory.md section 6b, Audit)")
+         "and port, the joints, the end effector's budget, every link's budget; the sum of nu is reported, not judged "
+         "(docs/theory.md section 6b, Audit)")
 
 
 def _rows(S: dict[str, np.ndarray], i: int, side: str, what: str) -> np.ndarray:
@@ -60,8 +61,8 @@ def audit_large_motion(model: Any, duration: float | None = None, sub: int | Non
     """Simulate a large-motion robot and audit its cut flows (module docstring). Returns an
     :class:`~vdcgraph.analysis.audit.AuditReport` whose ``meta["scope"]`` is :data:`SCOPE`.
 
-    ``sub``: the Simpson sub-intervals per hold interval of the flows (even; default 8 for a single link,
-    4 for a chain, whose budgets are reported: :data:`BUDGET_GAP`)."""
+    ``sub``: the Simpson sub-intervals per hold interval of the flows (even; default :func:`flow_subintervals`
+    of the plant's stiffest mode: 8 on rotary_large, 32 on two_link_large)."""
     from vdcgraph import control
     from vdcgraph.analysis.audit import TOLERANCES, AuditReport, Check, _named, _noise_floor, _verdict, _worst
     from vdcgraph.analysis.audit_graph import _Replay
@@ -141,22 +142,42 @@ def audit_large_motion(model: Any, duration: float | None = None, sub: int | Non
                                    reason, {"wrench_rel": wr, "velocity_rel": vr, "velocity_error_rel": ve,
                                             "power_rel": pw, "scale_J": scale}),
                              "time discretization" if ve > max(wr, vr) else "unexplained"))
-    # a single link's budget is judged: Simpson on 8 sub-intervals resolves the pinned link's stiffest mode
-    # (1847 Hz on rotary_large: 2.9 rad per 0.25 ms, residual 1.8 % on 4, 0.32 % on 8); a chain's judged cut
-    # checks pass on 4 (its budgets are reported)
-    fl = _flows(model, P, rec, result, sub=sub or (4 if rec.chain else 8))
+    fl = _flows(model, P, rec, result, sub=sub or flow_subintervals(P.max_frequency(), h))
     more, series = _budget_checks(model, rec, fl, result)
     checks += more
     _noise_floor(checks, max(float(c.details.get("scale_J", 0.0)) for c in checks if c.kind == "budget"))
     meta = {"robot_name": model.name, "source": model.source_path, "robot_sha256": model.source_hash,
             "duration": float(result.t[-1]), "dt": h, "diverged": result.diverged, "scope": SCOPE,
-            "not_audited": "the verdict of a chain's link budgets and of the sum of nu (reported: a link beyond a "
-                           "joint does not close yet, docs/theory.md section 6b, Audit)",
+            "not_audited": "the verdict of the sum of nu (reported, docs/theory.md section 6b, Audit)",
+            "flow_subintervals": fl["sub"],
             "propagation": model.controller.propagation}
     if result.diverged:
         checks.append(Check("run.diverged", "global", "run", "fail", float(result.summary["diverged_at"]), {},
                             f"the run diverged at t = {result.summary['diverged_at']:.4g} s"))
     return AuditReport(robot=model.name, meta=meta, checks=checks, series={"t": result.t} | series)
+
+
+#: The largest turn [rad] of the plant's stiffest mode over one of the flows' Simpson sub-intervals.
+MAX_TURN = 1.75
+
+
+def flow_subintervals(omega_max: float, dT: float) -> int:
+    """The Simpson sub-intervals per hold interval of the budgets' flows: the least even count >= 4 with
+    ``omega_max dT / sub <= MAX_TURN`` (:data:`MAX_TURN` rad).
+
+    Measured (docs/theory.md section 6b, Audit): rotary_large's stiffest mode (11607 rad/s, dT = 1 ms) leaves
+    its budget at 1.8 % on 4 sub-intervals (2.9 rad each) and 0.32 % on 8 (1.45 rad); two_link_large's (54624
+    rad/s, the joints' massless roots) at 34 % on 8 (6.8 rad), 11 % on 16 (3.4 rad), 0.41 % on 32 (1.7 rad).
+
+    Parameters
+    ----------
+    omega_max : float
+        The plant's stiffest natural frequency [rad/s]
+        (:meth:`~vdcgraph.plant.large_motion.LargeMotionPlant.max_frequency`).
+    dT : float
+        The hold interval (the control period) [s].
+    """
+    return max(4, 2 * math.ceil(omega_max * dT / (2.0 * MAX_TURN)))
 
 
 # ----------------------------------------------------------------------------------------- budgets
@@ -252,15 +273,20 @@ def _geometries(model: Any, plant: Any, J: int, gauss: int = 4) -> list[_LinkGeo
     return out
 
 
-def _rot_t(theta: float, v: np.ndarray) -> np.ndarray:
-    """R(theta)^T v for a (2,) or (n, 2) array (global -> the frame's axes)."""
-    c, s = math.cos(theta), math.sin(theta)
-    return np.stack([c * v[..., 0] + s * v[..., 1], -s * v[..., 0] + c * v[..., 1]], axis=-1)
+def _rot_t(theta: np.ndarray, v: np.ndarray) -> np.ndarray:
+    """R(theta_m)^T v_m for angles (m,) [rad] and vectors (m, 2) (global -> each frame's axes)."""
+    c, s = np.cos(theta), np.sin(theta)
+    return np.column_stack([c * v[:, 0] + s * v[:, 1], -s * v[:, 0] + c * v[:, 1]])
 
 
-def _link_terms(g: _LinkGeometry, pts: dict[str, Any], req: dict[str, np.ndarray], frame: dict[str, Any],
+def _link_terms(g: _LinkGeometry, pts: dict[str, Any], req: dict[str, np.ndarray], vod: np.ndarray,
                 F_B: np.ndarray, F_T: np.ndarray, stiffening: bool) -> dict[str, Any]:
-    """One link's accompanying function and flows at one instant (docs/theory.md section 6b, "Audit").
+    """One link's accompanying function and flows at m instants at once (docs/theory.md section 6b, "Audit").
+
+    Every input has the instants on its first axis (``pts``: :meth:`~vdcgraph.plant.large_motion.LargeMotionPlant.
+    link_points`' values stacked, (m,) or (m, n_points) or (m, k); ``req``: the law's required values (m, ...);
+    ``vod`` (m, 2): the reference frame's origin velocity [m/s]; ``F_B``, ``F_T`` (m, 3): the actual wrenches); every
+    output is per instant (m,) (``e_B``, ``e_T``: (m, 3)).
 
     In the link's reference frame (angle Theta, rate omega, angular acceleration alpha), e = V_r - V is the
     velocity error (axial, lateral, angular rows; the reference motion cancels: e is the physical velocity
@@ -279,76 +305,80 @@ def _link_terms(g: _LinkGeometry, pts: dict[str, Any], req: dict[str, np.ndarray
     (its by-parts remainder against the fit's axial shear), and W_tr = sum_j c_j (EI int Z_r'' Psi_j'' -
     omega_j^2 (eta_j + D_j)): the required curvature's part that the modes do not carry (the truncation).
     """
-    J = req["Y"].shape[1]
-    th, om, al = frame["theta"]
-    Yx = (g.T @ req["Y"].reshape(4 * J)).reshape(-1, 4, J)
+    Y = req["Y"]
+    m, J = Y.shape[0], Y.shape[2]
+    col = lambda v: v[:, None]  # noqa: E731  (m,) -> (m, 1): against the points' axis
+    th, om, al = (col(v) for v in req["theta"].T)
     x, wq, rho = g.x, g.w, g.rho
-    Zr = Yx[:, 0, 0] - req["A"][0] - x * th
-    Zrt = Yx[:, 0, 1] - req["A"][1] - x * om
-    X0, X0t, X0tt = req["X0"]
-    Vr = np.column_stack([X0t - om * Zr, Zrt + om * X0, Yx[:, 1, 1] - om])
+    Yx = np.tensordot(Y.reshape(m, 4 * J), g.T, axes=([1], [2])).reshape(m, x.size, 4, J)
+    Zr = Yx[..., 0, 0] - col(req["A"][:, 0]) - x * th
+    Zrt = Yx[..., 0, 1] - col(req["A"][:, 1]) - x * om
+    X0, X0t, X0tt = (col(v) for v in req["X0"].T)
+    Vr = (X0t - om * Zr, Zrt + om * X0, Yx[..., 1, 1] - om)
     # the plant: p = o + R(phi) (x, w), p_t = o_t + omega J R (x, w) + R (0, w_t)
-    c, s = math.cos(pts["phi"]), math.sin(pts["phi"])
+    phi, omb = col(pts["phi"]), col(pts["omega"])
+    c, s = np.cos(phi), np.sin(phi)
     w = pts["w"]
-    bx, by = -pts["omega"] * w, pts["omega"] * x + pts["wt"]  # omega J (x, w) + (0, w_t), body axes
-    pt = pts["ot"] + np.column_stack([c * bx - s * by, s * bx + c * by])
-    Vt = _rot_t(th, pt - frame["vod"])
-    Vt[:, 1] -= om * x
-    V = np.column_stack([Vt, pts["omega"] + pts["wt1"] - om])
-    e = Vr - V
+    bx, by = -omb * w, omb * x + pts["wt"]  # omega J (x, w) + (0, w_t), body axes
+    dx = col(pts["ot"][:, 0] - vod[:, 0]) + c * bx - s * by
+    dy = col(pts["ot"][:, 1] - vod[:, 1]) + s * bx + c * by
+    ct, st = np.cos(th), np.sin(th)
+    V = (ct * dx + st * dy, -st * dx + ct * dy - om * x, omb + pts["wt1"] - om)
+    e = np.stack([Vr[r] - V[r] for r in range(3)], axis=-1)  # (m, n_points, 3)
     # the Ritz space in the body axes (delta: the body frame's angle to the reference frame's)
-    dl = pts["phi"] - th
-    cd, sd = math.cos(dl), math.sin(dl)
-    to_b = lambda v: np.column_stack([cd * v[:, 0] + sd * v[:, 1], -sd * v[:, 0] + cd * v[:, 1]])  # noqa: E731
+    cd, sd = np.cos(phi - th), np.sin(phi - th)
     P0, P1, P2 = g.fields
     k = P0.shape[1]
     n0 = 2 if g.pinned else 0
-    bX = np.zeros((x.size, 3 + k))
-    bY = np.zeros((x.size, 3 + k))
-    bX[:, 0], bY[:, 1] = 1.0, 1.0
-    bX[:, 2], bY[:, 2] = -w, x
-    bY[:, 3:] = P0
-    bX, bY = bX[:, n0:], bY[:, n0:]
-    G = rho * ((bX * wq[:, None]).T @ bX + (bY * wq[:, None]).T @ bY)
-    eb = to_b(e[:, :2])
-    cc = np.linalg.solve(G, rho * (bX.T @ (wq * eb[:, 0]) + bY.T @ (wq * eb[:, 1])))
-    cm = cc[-k:]
-    c3 = cc[2 - n0]
-    ePx, ePy = bX @ cc, bY @ cc
-    ePw = c3 + P1 @ cm
-    dk = Yx[:, 2, 0] - pts["w2"]
-    nu = 0.5 * float(cc @ G @ cc) + 0.5 * g.EI * float(wq @ dk**2)
-    # ends: e_P against F_r - F, in the body axes
-    def port(i: int, Fr: np.ndarray, F: np.ndarray) -> float:
+    bX = np.zeros((m, x.size, 3 + k))
+    bY = np.zeros((m, x.size, 3 + k))
+    bX[..., 0], bY[..., 1] = 1.0, 1.0
+    bX[..., 2], bY[..., 2] = -w, x
+    bY[..., 3:] = P0
+    bX, bY = bX[..., n0:], bY[..., n0:]
+    wX, wY = (bX * wq[:, None]).transpose(0, 2, 1), (bY * wq[:, None]).transpose(0, 2, 1)
+    G = rho * (wX @ bX + wY @ bY)
+    ebx, eby = cd * e[..., 0] + sd * e[..., 1], -sd * e[..., 0] + cd * e[..., 1]
+    cc = np.linalg.solve(G, rho * (wX @ ebx[..., None] + wY @ eby[..., None]))[..., 0]
+    cm = cc[:, -k:]
+    c3 = col(cc[:, 2 - n0])
+    ePx, ePy = (bX @ cc[..., None])[..., 0], (bY @ cc[..., None])[..., 0]
+    ePw = c3 + cm @ P1.T
+    dk = Yx[..., 2, 0] - pts["w2"]
+    nu = 0.5 * (cc * (G @ cc[..., None])[..., 0]).sum(axis=1) + 0.5 * g.EI * (dk**2 @ wq)
+    cd1, sd1 = cd[:, 0], sd[:, 0]
+
+    def port(i: int, Fr: np.ndarray, F: np.ndarray) -> np.ndarray:  # e_P's end against F_r - F, body axes
         d = Fr - F
-        fb = np.array([cd * d[0] + sd * d[1], -sd * d[0] + cd * d[1], d[2]])
-        return float(np.array([ePx[i], ePy[i], ePw[i]]) @ fb)
+        return (ePx[:, i] * (cd1 * d[:, 0] + sd1 * d[:, 1]) + ePy[:, i] * (-sd1 * d[:, 0] + cd1 * d[:, 1])
+                + ePw[:, i] * d[:, 2])
 
     p_B, p_T = port(0, req["FB"], F_B), port(-1, req["FT"], F_T)
-    ePr = np.column_stack([cd * ePx - sd * ePy, sd * ePx + cd * ePy])  # e_P in the reference frame's axes
+    ePrx, ePry = cd * ePx - sd * ePy, sd * ePx + cd * ePy  # e_P in the reference frame's axes
     d_y = al * X0 - om * om * Zr + 2.0 * om * X0t
     d_x = -al * Zr - om * om * X0 - 2.0 * om * Zrt
-    W_law = rho * float(wq @ (ePr[:, 0] * d_x + ePr[:, 1] * d_y))
-    a_x = req["a"][0]
-    N_r = req["FT"][0] + rho * (g.length - x) * (a_x + X0tt) - 0.5 * rho * om * om * (g.length**2 - x**2)
+    W_law = rho * ((ePrx * d_x + ePry * d_y) @ wq)
+    N_r = (col(req["FT"][:, 0]) + rho * (g.length - x) * (col(req["a"][:, 0]) + X0tt)
+           - 0.5 * rho * om * om * (g.length**2 - x**2))
     ePx_r1 = cd * (-c3 * pts["w1"]) - sd * ePw  # d/dx of e_P's axial row in the reference axes
-    W_ax = float(wq @ (ePx_r1 * N_r))
+    W_ax = (ePx_r1 * N_r) @ wq
     # the modal damping acts on the modal coordinates only (generalized force D eta_t): its virtual power is
     # c_m . D eta_t, not int e_P,y rho Psi D eta_t (that distributed force would also work on the frame's turn)
-    W_damp = float(cm @ pts["damping_q"])
-    W_spin = 0.0
+    W_damp = (cm * pts["damping_q"]).sum(axis=1)
+    W_spin = np.zeros(m)
     if stiffening:
-        N = 0.5 * rho * pts["omega"] ** 2 * (g.length**2 - x**2)
-        W_spin = float(wq @ (N * pts["w1"] * (P1 @ cm)))
+        N = 0.5 * rho * omb**2 * (g.length**2 - x**2)
+        W_spin = (N * pts["w1"] * (cm @ P1.T)) @ wq
     # the Ritz space turns with the body frame (rate omega_b): d/dt of the fit is the fit of d/dt e plus
     # -omega_b int rho e_P . J (e - e_P) (the turn of the space against the error's part outside it)
-    rx, ry = eb[:, 0] - ePx, eb[:, 1] - ePy
-    W_turn = pts["omega"] * rho * float(wq @ (ePx * ry - ePy * rx))
+    rx, ry = ebx - ePx, eby - ePy
+    W_turn = pts["omega"] * rho * ((ePx * ry - ePy * rx) @ wq)
     # the strain error against the part of the error's curvature rate that the modes do not carry
-    W_tr = g.EI * float(wq @ (dk * ((Yx[:, 2, 1] - P2 @ pts["etat"]) - P2 @ cm)))
-    return {"nu": nu, "e_B": e[0], "e_T": e[-1], "p_B": p_B, "p_T": p_T, "W_law": W_law + W_ax,
+    W_tr = g.EI * ((dk * ((Yx[..., 2, 1] - pts["etat"] @ P2.T) - cm @ P2.T)) @ wq)
+    e_B, e_T = e[:, 0], e[:, -1]
+    return {"nu": nu, "e_B": e_B, "e_T": e_T, "p_B": p_B, "p_T": p_T, "W_law": W_law + W_ax,
             "W_damp": W_damp, "W_spin": W_spin, "W_tr": W_tr + W_turn,
-            "p_B_full": float(e[0] @ (req["FB"] - F_B)), "p_T_full": float(e[-1] @ (req["FT"] - F_T))}
+            "p_B_full": (e_B * (req["FB"] - F_B)).sum(axis=1), "p_T_full": (e_T * (req["FT"] - F_T)).sum(axis=1)}
 
 
 def _flows(model: Any, plant: Any, rec: _LawRecorder, result: Any, sub: int = 4) -> dict[str, Any]:
@@ -390,67 +420,70 @@ def _flows(model: Any, plant: Any, rec: _LawRecorder, result: Any, sub: int = 4)
     stiff = bool(plant.centrifugal_stiffening)
     fine = build_large_motion_plant(model, dt=h / sub)
 
-    def at(x: np.ndarray, u: np.ndarray, rq: list[dict[str, np.ndarray]]) -> list[dict[str, Any]]:
-        pts = [plant.link_points(x, i, g.fields) for i, g in enumerate(geo)]
-        a = plant.acceleration(x, u)
-        Pd = [plant.link_momentum_rate(x, a, i) for i in range(nl)]
-        beyond = np.vstack([np.cumsum(np.array(Pd)[::-1], axis=0)[::-1], np.zeros((1, 2))])  # force at each base
+    def at(xs: np.ndarray, u: np.ndarray, rq: list[dict[str, np.ndarray]]) -> list[dict[str, Any]]:
+        """The links' terms at the m states ``xs`` (m, n_state) under the held ``u`` with the required values
+        ``rq`` (per link, each value with the m instants first): one batched evaluation per link."""
+        m = xs.shape[0]
+        pts = [plant.link_points(xs, i, g.fields) for i, g in enumerate(geo)]
+        a = np.array([plant.acceleration(x, u) for x in xs])
+        Pd = np.stack([plant.link_momentum_rate(xs, a, i) for i in range(nl)], axis=1)
+        beyond = np.concatenate([np.cumsum(Pd[:, ::-1], axis=1)[:, ::-1], np.zeros((m, 1, 2))], axis=1)  # force at each base
         out = []
-        od, vod = np.zeros(2), np.zeros(2)
+        vod = np.zeros((m, 2))
         for i, g in enumerate(geo):
-            th = rq[i]["theta"].copy()
-            fr = {"theta": th, "od": od.copy(), "vod": vod.copy()}
-            e_ = np.array([math.cos(th[0]), math.sin(th[0])])
-            od = od + g.length * e_
-            vod = vod + g.length * th[1] * np.array([-e_[1], e_[0]])
-            F_B = np.concatenate([_rot_t(th[0], beyond[i]), [u[i]]])
-            F_T = np.concatenate([_rot_t(th[0], beyond[i + 1]), [u[i + 1]]]) if i + 1 < nl else np.zeros(3)
-            out.append(_link_terms(g, pts[i], rq[i], fr, F_B, F_T, stiff) | {"F_B": F_B})
+            th = rq[i]["theta"][:, 0]
+            F_B = np.column_stack([_rot_t(th, beyond[:, i]), np.full(m, u[i])])
+            F_T = (np.column_stack([_rot_t(th, beyond[:, i + 1]), np.full(m, u[i + 1])]) if i + 1 < nl
+                   else np.zeros((m, 3)))
+            out.append(_link_terms(g, pts[i], rq[i], vod, F_B, F_T, stiff) | {"F_B": F_B})
+            vod = vod + g.length * rq[i]["theta"][:, 1:2] * np.column_stack([-np.sin(th), np.cos(th)])
         for i in range(1, nl):  # the joint's own term (qd_r - qd)(tau_r - tau) at the cut's two sides
-            out[i]["W_joint"] = (out[i]["e_B"][2] - out[i - 1]["e_T"][2]) * (rq[i]["FB"][2] - out[i]["F_B"][2])
-        out[0]["W_joint"] = 0.0
+            out[i]["W_joint"] = (out[i]["e_B"][:, 2] - out[i - 1]["e_T"][:, 2]) * (rq[i]["FB"][:, 2] - out[i]["F_B"][:, 2])
+        out[0]["W_joint"] = np.zeros(m)
         return out
 
-    def mix(r0: list[dict[str, np.ndarray]], r1: list[dict[str, np.ndarray]], tau: float) -> list[dict[str, np.ndarray]]:
-        return [{k: (1.0 - tau) * a[k] + tau * b[k] for k in a} for a, b in zip(r0, r1)]
+    def mix(r0: list[dict[str, np.ndarray]], r1: list[dict[str, np.ndarray]], tau: np.ndarray
+            ) -> list[dict[str, np.ndarray]]:
+        """The law's required values, linear between two samples, at the fractions ``tau`` (m,) of the interval."""
+        return [{k: np.multiply.outer(1.0 - tau, a[k]) + np.multiply.outer(tau, b[k]) for k in a} for a, b in zip(r0, r1)]
 
     keys = ("p_B", "p_T", "W_law", "W_damp", "W_spin", "W_tr", "p_B_full", "p_T_full", "W_joint")
     simpson = np.array([1.0] + [4.0 if j % 2 else 2.0 for j in range(1, sub)] + [1.0]) * (h / sub / 3.0)
+    taus = np.arange(sub + 1) / sub
     nu = np.zeros((nl, n))
     W = np.zeros((nl, n - 1, len(keys)))
     e_ends = np.zeros((nl, n, 2, 3))
     FB_act = np.zeros((nl, n, 3))
     nu_end = np.zeros((nl, n - 1))  # nu at the end of each interval's re-run (the ODE's step, not the plant's)
+    xs = np.zeros((sub + 1, X.shape[1]))
     for k in range(n):
-        t0 = at(X[k], U[k], req[k])
-        for i, t_ in enumerate(t0):
-            nu[i, k], e_ends[i, k], FB_act[i, k] = t_["nu"], (t_["e_B"], t_["e_T"]), t_["F_B"]
-        if k == n - 1:
-            break
-        x = X[k].copy()
-        for j in range(sub + 1):
-            tj = t0 if j == 0 else at(x, U[k], mix(req[k], req[k + 1], j / sub))
-            W[:, k] += simpson[j] * np.array([[t_[key] for key in keys] for t_ in tj])
-            if j == sub:
-                nu_end[:, k] = [t_["nu"] for t_ in tj]
-            if j < sub:
-                fine.step(x, U[k])
+        last = k == n - 1
+        if last:
+            tj = at(X[k][None], U[k], mix(req[k], req[k], taus[:1]))
+        else:
+            xs[0] = X[k]
+            for j in range(sub):  # the plant re-run through the interval with the held command
+                xs[j + 1] = xs[j]
+                fine.step(xs[j + 1], U[k])
+            tj = at(xs, U[k], mix(req[k], req[k + 1], taus))
+        for i, t_ in enumerate(tj):
+            nu[i, k], e_ends[i, k], FB_act[i, k] = t_["nu"][0], (t_["e_B"][0], t_["e_T"][0]), t_["F_B"][0]
+            if not last:
+                W[i, k] = simpson @ np.column_stack([t_[key] for key in keys])
+                nu_end[i, k] = t_["nu"][-1]
     return {"sub": sub, "nu": nu, "nu_end": nu_end, "W": W, "e_ends": e_ends, "F_B": FB_act, "geo": geo, "req": req, "h": h}
 
 
-#: Why a chain's link budgets are reported, not judged (measured; the reason of their checks and docs/theory.md 6b).
-BUDGET_GAP = ("not judged for a chain at the default 4 sub-intervals: there the flows' Simpson rule does not "
-              "resolve the plant's stiffest mode (two_link_large: 54624 rad/s, the massless roots at the joints, 0.115 ms "
-              "period; link2 34 % over 3 s on 8 sub-intervals, 11 % on 16), on 32 the budgets close (over 1.5 s link1 "
-              "0.14 %, link2 0.41 % of their power scale), at about 6x this audit's time (docs/theory.md section 6b, "
-              "Audit)")
+#: Why the sum of nu is reported, not judged (its reason and docs/theory.md 6b).
+BUDGET_GAP = ("not judged: the sum of nu is not a budget of its own (the link budgets, the joints' and the hub's "
+              "dissipation are judged; docs/theory.md section 6b, Audit)")
 
 
 _FLOW_NAMES = ("p_B", "p_T", "law", "damping", "spin", "truncation")
 
 
 def _budget_checks(model: Any, rec: _LawRecorder, fl: dict[str, Any], result: Any) -> tuple[list[Any], dict[str, Any]]:
-    """The budget of every link (judged for a single link; a chain's reported: :data:`BUDGET_GAP`), the end effector's (judged, in
+    """The budget of every link (judged), the end effector's (judged, in
     the law's sampled view), the cuts' full flows with the actual wrench (judged), the joints' dissipation
     (judged) and the sum of nu (reported)."""
     from vdcgraph.analysis.audit import TOLERANCES, Check, _cum, _end_effector_budget, _named, _verdict
@@ -471,7 +504,7 @@ def _budget_checks(model: Any, rec: _LawRecorder, fl: dict[str, Any], result: An
         scale = float(np.abs(Wi).sum() + nu[i].max() - nu[i].min()) or 1e-300
         b = float(np.abs(res).max() / scale)
         b_step = float(np.abs(step).max() / scale)
-        v = _verdict(b, TOLERANCES["budget"]) if not rec.chain else "pass"
+        v = _verdict(b, TOLERANCES["budget"])
         ints = {f"int_{k}_J": float(Wi[:, j].sum()) for j, k in enumerate(_FLOW_NAMES)}
         reason = (f"nu (1/2 int rho |e_P|^2 + 1/2 int EI (Z_r'' - w'')^2, e_P the velocity error fitted to the plant's "
                   f"modal space, in the link's reference frame; docs/theory.md section 6b) matches the integral of "
@@ -482,15 +515,13 @@ def _budget_checks(model: Any, rec: _LawRecorder, fl: dict[str, Any], result: An
                   f"damping {ints['int_damping_J']:.3g} J, geometric stiffness {ints['int_spin_J']:.3g} J, the modes' "
                   f"truncation {ints['int_truncation_J']:.3g} J); of it the plant's step against the re-run's "
                   f"{100 * b_step:.3g} %, the rest the flows' quadrature over the hold intervals ({fl['sub']} sub-intervals).")
-        if rec.chain:
-            reason += f" Reported, {BUDGET_GAP}."
         cause = "unexplained"
         if v != "pass" and b_step > 0.5 * b:
             reason += " The plant's integrator (its held terms over a substep) is most of it: more plant substeps."
             cause = "time discretization"
         checks.append(_named(Check(f"budget.{g.name}", "budget", g.name, v, b,
-                                   not_judged if rec.chain else TOLERANCES["budget"], reason,
-                                   ints | {"judged": not rec.chain, "residual_rel": b, "plant_step_rel": b_step,
+                                   TOLERANCES["budget"], reason,
+                                   ints | {"judged": True, "sub": fl["sub"], "residual_rel": b, "plant_step_rel": b_step,
                                            "abs_J": float(np.abs(res).max()), "nu_max_J": float(nu[i].max()),
                                            "power_scale_J": scale, "scale_J": scale}), cause))
         residuals.append(np.abs(res))
@@ -553,7 +584,7 @@ def _budget_checks(model: Any, rec: _LawRecorder, fl: dict[str, Any], result: An
     checks.append(Check("global.nu", "global", "robot", "pass", rise, not_judged,
                         f"sum nu (links and end effector) rises at most {100 * rise:.3g} % of the power scale "
                         f"{scale:.3g} J above nu(0) (peaks at {float(nu_tot.max()):.3g} J, ends at {float(nu_tot[-1]):.3g} J). "
-                        f"Reported with the link budgets, {BUDGET_GAP}.",
+                        f"Reported, {BUDGET_GAP}.",
                         {"judged": False, "nu_start_J": float(nu_tot[0]), "nu_max_J": float(nu_tot.max()),
                          "nu_end_J": float(nu_tot[-1]), "scale_J": scale}))
     series["nu.total"] = nu_tot

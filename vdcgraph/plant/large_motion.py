@@ -211,24 +211,38 @@ class LargeMotionPlant:
     # ------------------------------------------------------------------------------------- kinematics
 
     def _frames(self, q: NDArray[np.float64], v: NDArray[np.float64]) -> _Frames:
+        """The ports' frames at (q, v); with q, v of shape (n, m), at m states at once (each value then has the
+        states on its second axis: o (n_ports, m, 2), phi (n_ports, m))."""
         npt = self._n_ports
+        batch = q.ndim == 2
+        cos, sin = (np.cos, np.sin) if batch else (math.cos, math.sin)
         # Plain floats through the recursion (numpy's per-call cost dominates at these sizes).
-        ox = [0.0] * npt
-        oy = [0.0] * npt
-        vx = [0.0] * npt
-        vy = [0.0] * npt
-        qv = np.stack((q, v))
-        phi, omega = (qv @ self._a.T).tolist()
+        zero = np.zeros(q.shape[1]) if batch else 0.0
+        ox = [zero] * npt
+        oy = [zero] * npt
+        vx = [zero] * npt
+        vy = [zero] * npt
+        if batch:
+            phi, omega = list(self._a @ q), list(self._a @ v)
+        else:
+            qv = np.stack((q, v))
+            phi, omega = (qv @ self._a.T).tolist()
         port, cx, cy, _ = self._root
         if cx >= 0:
-            ox[port], oy[port], vx[port], vy[port] = float(q[cx]), float(q[cy]), float(v[cx]), float(v[cy])
+            if batch:
+                ox[port], oy[port], vx[port], vy[port] = q[cx], q[cy], v[cx], v[cy]
+            else:
+                ox[port], oy[port], vx[port], vy[port] = float(q[cx]), float(q[cy]), float(v[cx]), float(v[cy])
         for kind, obj in self._ops:
             if kind == "link":
                 L: _Link = obj
                 p, t = L.port_in, L.port_out
-                c, s = math.cos(phi[p]), math.sin(phi[p])
+                c, s = cos(phi[p]), sin(phi[p])
                 r0 = L.sign * L.modes.length
-                r1, wt = (qv[:, L.c0:L.c1] @ L.modes.tip).tolist()
+                if batch:
+                    r1, wt = L.modes.tip @ q[L.c0:L.c1], L.modes.tip @ v[L.c0:L.c1]
+                else:
+                    r1, wt = (qv[:, L.c0:L.c1] @ L.modes.tip).tolist()
                 Rx, Ry = c * r0 - s * r1, s * r0 + c * r1
                 w = omega[p]
                 ox[t], oy[t] = ox[p] + Rx, oy[p] + Ry
@@ -240,12 +254,15 @@ class LargeMotionPlant:
             else:
                 B: _Body = obj
                 p = B.port_in
-                c, s = math.cos(phi[p]), math.sin(phi[p])
+                c, s = cos(phi[p]), sin(phi[p])
                 w = omega[p]
                 for pt, off in B.ports_out:
                     Rx, Ry = c * off, s * off
                     ox[pt], oy[pt] = ox[p] + Rx, oy[p] + Ry
                     vx[pt], vy[pt] = vx[p] - w * Ry, vy[p] + w * Rx
+        if batch:
+            return _Frames(o=np.stack((ox, oy), axis=-1), phi=np.array(phi), ot=np.stack((vx, vy), axis=-1),
+                           omega=np.array(omega))
         return _Frames(o=np.column_stack((ox, oy)), phi=np.asarray(phi), ot=np.column_stack((vx, vy)),
                        omega=np.asarray(omega))
 
@@ -416,6 +433,17 @@ class LargeMotionPlant:
         p = self._perm
         Phi_p, om = split_modes(M[np.ix_(p, p)], self._K[p[self._n_rigid:]], self._n_rigid)
         return Phi_p[self._iperm], om
+
+    def max_frequency(self, x: NDArray[np.float64] | None = None) -> float:
+        """The plant's stiffest natural frequency [rad/s] at state ``x`` (default: the initial state): the
+        largest sqrt of the generalized eigenvalues of (K, M(q)) (the joints' massless roots included)."""
+        from scipy.linalg import eigh
+
+        n = self._n
+        x = self.initial_state() if x is None else x
+        M = self.dynamics(x[:n], x[n:])[0]
+        K = np.diag(self._K) if np.ndim(self._K) == 1 else self._K
+        return float(np.sqrt(max(float(eigh(K, M, eigvals_only=True).max()), 0.0)))
 
     def acceleration(self, x: NDArray[np.float64], u: NDArray[np.float64]) -> NDArray[np.float64]:
         """q_tt at state ``x`` under input ``u`` (for checks; the step does not use it)."""
@@ -706,37 +734,45 @@ class LargeMotionPlant:
         L = self._links[link]
         if L.sign != 1.0:
             raise NotImplementedError("link_points: a link of orientation -1")
-        q, v = x[:n], x[n:]
+        q, v = x[..., :n].T, x[..., n:].T  # (n,) or (n, m)
         fr = self._frames(q, v)
         eta, etat = q[L.cols], v[L.cols]
         P0, P1, P2 = fields
-        w, wt = P0 @ eta, P0 @ etat
-        phi, om = float(fr.phi[L.port_in]), float(fr.omega[L.port_in])
-        return {"phi": phi, "omega": om, "o": fr.o[L.port_in], "ot": fr.ot[L.port_in], "w": w, "wt": wt, "eta": eta, "etat": etat, "w1": P1 @ eta, "w2": P2 @ eta, "wt1": P1 @ etat,
-                "damping": L.rho * (P0 @ (self._D[L.cols] * etat)), "damping_q": self._D[L.cols] * etat,
-                "momentum": self._momentum(fr, L, eta, etat)}
+        phi, om = fr.phi[L.port_in], fr.omega[L.port_in]
+        if x.ndim == 1:
+            phi, om = float(phi), float(om)
+        Dq = (self._D[L.cols] * etat.T).T
+        out = {"phi": phi, "omega": om, "o": fr.o[L.port_in], "ot": fr.ot[L.port_in], "w": P0 @ eta, "wt": P0 @ etat,
+               "eta": eta, "etat": etat, "w1": P1 @ eta, "w2": P2 @ eta, "wt1": P1 @ etat,
+               "damping": L.rho * (P0 @ Dq), "damping_q": Dq, "momentum": self._momentum(fr, L, eta, etat)}
+        if x.ndim == 2:  # the states first
+            out = {k: (val.T if k in ("w", "wt", "w1", "w2", "wt1", "eta", "etat", "damping", "damping_q") else val)
+                   for k, val in out.items()}
+        return out
 
     def _momentum(self, fr: _Frames, L: _Link, eta: NDArray[np.float64], etat: NDArray[np.float64]
                   ) -> NDArray[np.float64]:
-        """``int rho p_t dx`` of a link: m o_t + omega J R (S_x, S_w) + R (0, S_wt) [kg m/s]."""
-        phi, om = float(fr.phi[L.port_in]), float(fr.omega[L.port_in])
-        c, s = math.cos(phi), math.sin(phi)
-        Sw, Swt = float(L.modes.s @ eta), float(L.modes.s @ etat)
+        """``int rho p_t dx`` of a link: m o_t + omega J R (S_x, S_w) + R (0, S_wt) [kg m/s] ((2,), or (m, 2) for
+        frames at m states, eta (k, m))."""
+        phi, om = fr.phi[L.port_in], fr.omega[L.port_in]
+        c, s = np.cos(phi), np.sin(phi)
+        Sw, Swt = L.modes.s @ eta, L.modes.s @ etat
         bx, by = -om * Sw, om * L.Sx + Swt  # omega J (S_x, S_w) + (0, S_wt) in the body axes
-        return L.modes.mass * fr.ot[L.port_in] + np.array([c * bx - s * by, s * bx + c * by])
+        return L.modes.mass * fr.ot[L.port_in] + np.stack([c * bx - s * by, s * bx + c * by], axis=-1)
 
     def link_momentum_rate(self, x: NDArray[np.float64], a: NDArray[np.float64], link: int) -> NDArray[np.float64]:
         """d/dt of the link's linear momentum [N] at state ``x`` with the accelerations ``a``
         (:meth:`acceleration`): the net force on the link (the force at its base when its tip is free).
         Central difference along the motion ``(q_t, q_tt)`` with a step of 1e-6 s (the momentum is smooth
-        in the state: its error is of order 1e-12 relative)."""
+        in the state: its error is of order 1e-12 relative). With ``x`` (m, n_state) and ``a`` (m, n): at m
+        states at once, (m, 2)."""
         n = self._n
         L = self._links[link]
         eps = 1e-6
-        out = np.zeros(2)
+        out = 0.0
         for sgn in (1.0, -1.0):
-            q, v = x[:n] + sgn * eps * x[n:], x[n:] + sgn * eps * a
-            out += sgn * self._momentum(self._frames(q, v), L, q[L.cols], v[L.cols])
+            q, v = (x[..., :n] + sgn * eps * x[..., n:]).T, (x[..., n:] + sgn * eps * a).T
+            out = out + sgn * self._momentum(self._frames(q, v), L, q[L.cols], v[L.cols])
         return out / (2.0 * eps)
 
     def link_modes(self, link: int) -> Any:
