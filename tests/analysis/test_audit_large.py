@@ -127,3 +127,24 @@ def test_a_mutated_link_law_fails_its_budget(monkeypatch):
     assert r.check("hub.law").verdict == "pass"
     b = r.check("budget.link")
     assert b.verdict != "pass" and b.value > 0.02, b.reason
+
+
+def test_a_mutated_chain_link_law_fails_that_links_budget(monkeypatch):
+    """A chain's judged budget can fail, at the responsible link: link2's series built with half its rho (its
+    required field, hence the wrench it asks of the elbow, no longer its dynamics') fails budget.link2 (0.5 s: 97 %
+    of its power scale) while link1's budget and the elbow cut's two sides still agree."""
+    from vdcgraph.control import large_motion
+    from vdcgraph.control.series import series_jet_transfer
+
+    build = large_motion.build_chain_controller
+
+    def mutated(model, dT):
+        s = build(model, dT)
+        ln = s.links[1]
+        ln.T = series_jet_transfer(int(model.controller.series_order), 0.5 * ln.rho, ln.EI, ln.length)
+        return s
+
+    monkeypatch.setattr(large_motion, "build_chain_controller", mutated)
+    r = audit(vdcgraph.load_robot("two_link_large"), 0.5)
+    assert r.check("budget.link2").verdict == "fail" and r.check("budget.link2").value > 0.25
+    assert r.check("budget.link1").verdict == "pass" and r.check("cut.1").verdict == "pass"
