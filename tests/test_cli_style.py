@@ -84,7 +84,7 @@ ALL = [pytest.param(n, marks=pytest.mark.slow) if n in HEAVY else n for n in COM
 @pytest.mark.parametrize("name", ALL)
 def test_json_and_quiet_everywhere(name, tmp_path, capsys):
     flags = {s for a in _parsers()[name]._actions for s in a.option_strings}
-    assert {"--json", "--quiet", "-q"} <= flags or (name == "audit" and {"--json", "--quiet"} <= flags)
+    assert {"--json", "--quiet", "-q"} <= flags, sorted(flags)
     argv = _quick_argv(name, tmp_path)
     status = main([*argv, "--json", "--force"] if name in ("simulate", "sweep") else [*argv, "--json"])
     out = capsys.readouterr()

@@ -907,7 +907,7 @@ def _audit_args(p: argparse.ArgumentParser) -> None:
     p.add_argument("--series", action="store_true",
                    help="also write the time series behind the checks (DIR/audit_series.npz, compressed)")
     p.add_argument("--json", action="store_true", help="print audit.json to stdout")
-    p.add_argument("--quiet", action="store_true", help="print nothing but errors (and no progress bar)")
+    p.add_argument("-q", "--quiet", action="store_true", help="print nothing but errors (and no progress bar)")
 
 
 @command(
