@@ -652,8 +652,8 @@ def cases() -> list[Case]:
         add(Case(f"accepts.{cid}", "accepts", sim, {"r.yaml": minimal(rest=rest + "\nsimulation: {duration: 0.05}")},
                  expect=(0, 3), out="runs", check=no_text("Warning", "overflow encountered")))
     add(Case("out.sigint_audit", "out", ["audit", "{in}/r.yaml", "--quiet", "--out", "o"],
-             {"r.yaml": robot("system1_robust", duration=60.0)}, expect=(130,), out="o",
-             signal_after=("o", signal.SIGINT), delay=3.0, slow=True, timeout=120,
+             {"r.yaml": robot("system1_robust", duration=200.0)}, expect=(130,), out="o",
+             signal_after=("o", signal.SIGINT), delay=1.0, slow=True, timeout=120,
              check=lambda o: None if (o.work / "o" / "audit.json").is_file() else "no audit.json kept"))
     return c
 
