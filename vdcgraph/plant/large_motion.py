@@ -70,6 +70,20 @@ _NOT_CONVERGED = (f"large-motion plant: the step did not converge in {_NEWTON_MA
                   "violent for the control period; raise plant.substeps)")
 
 
+def _newton_done(d: float, prev: float, rho: float, v1: NDArray[np.float64]) -> tuple[bool, float]:
+    """Whether a period's Newton iteration has converged, and the updated contraction estimate.
+
+    The iteration contracts linearly: ``rho * d`` estimates the correction still to come, with ``rho`` as
+    last observed in this period (unknown, taken as 1, until two corrections were made; never below
+    ``_RHO_FLOOR``). ``d`` is this correction's norm, ``prev`` the last one's (``inf`` before the first);
+    converged when ``min(d, rho d) <= _NEWTON_TOL (1 + |v1|)``. The compiled kernels
+    (:mod:`vdcgraph.plant.large_motion_kernel`) apply the same rule inline.
+    """
+    if prev < math.inf and prev > 0.0:
+        rho = max(d / prev, _RHO_FLOOR)
+    return min(d, rho * d) <= _NEWTON_TOL * (1.0 + math.sqrt(v1 @ v1)), rho
+
+
 @dataclass(frozen=True)
 class _Link:
     sub: int
@@ -555,11 +569,8 @@ class LargeMotionPlant:
                 dv = Winv @ (M @ (v1 - v0) - hs * F)
                 v1 -= dv
                 d = math.sqrt(dv @ dv)
-                if prev < math.inf:
-                    rho = max(d / prev, _RHO_FLOOR)
-                # The iteration contracts linearly: rho * d estimates the correction still to come, with rho
-                # as last observed in this period (unknown, taken as 1, until two corrections were made).
-                if min(d, rho * d) <= _NEWTON_TOL * (1.0 + math.sqrt(v1 @ v1)):
+                done, rho = _newton_done(d, prev, rho, v1)
+                if done:
                     break
                 prev = d
             else:
@@ -636,11 +647,8 @@ class LargeMotionPlant:
                 G = Gn
                 dv = (P[n:] if Dr is None else SP) @ dG
                 d = math.sqrt(dv @ dv)
-                if prev < math.inf and prev > 0.0:
-                    rho = max(d / prev, _RHO_FLOOR)
-                # The iteration contracts linearly: rho * d estimates the correction still to come, with rho
-                # as last observed in this period (unknown, taken as 1, until two corrections were made).
-                if min(d, rho * d) <= _NEWTON_TOL * (1.0 + math.sqrt(v1 @ v1)):
+                done, rho = _newton_done(d, prev, rho, v1)
+                if done:
                     break
                 prev = d
             else:
